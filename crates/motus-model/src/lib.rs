@@ -1,0 +1,23 @@
+//! Human and robot models as Denavit-Hartenberg kinematic trees, with the kinematics,
+//! dynamics (eq. 7 of Wang et al. 2005) and exact derivatives that the motion
+//! prediction builds on.
+//!
+//! * [`model`]: the immutable [`Model`] (topology, DH parameters, inertias, limits);
+//! * [`file`]: model files (TOML/JSON), validation with errors naming file and key;
+//! * [`builtin`]: the shipped models (the paper's two-link arm, a ~30-DOF upper body);
+//! * [`dynamics`]: forward kinematics, Jacobians, RNEA, CRBA, forward dynamics, all
+//!   writing into a preallocated [`Data`] and generic over the scalar;
+//! * [`derivatives`]: exact first and second derivatives of inverse dynamics.
+
+pub mod builtin;
+pub mod derivatives;
+pub mod dynamics;
+pub mod file;
+pub mod model;
+pub mod spatial;
+
+pub use builtin::{builtin, builtin_names, resolve_model};
+pub use dynamics::{Data, ExternalForce};
+pub use file::{load_model_file, ModelError};
+pub use model::{Joint, JointKind, Link, Model, Point, Shape};
+pub use spatial::Real;

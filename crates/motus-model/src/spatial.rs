@@ -1,0 +1,206 @@
+//! Small fixed-size 3-D algebra, generic over the scalar so that the same code runs
+//! on `f64` and on forward-mode dual numbers (num-dual) for exact derivatives.
+//!
+//! Hand-written rather than nalgebra's generic matrices: the kinematics and dynamics
+//! loops need only 3-vectors and rotations, and keeping them `Copy` arrays lets the
+//! compiler keep everything in registers for every scalar type.
+
+use num_dual::DualNum;
+use std::ops::{Add, AddAssign, Neg, Sub, SubAssign};
+
+/// The scalar of model algorithms: `f64` or a num-dual number over `f64`.
+pub trait Real: DualNum<Primitive = f64> + Copy + Send + Sync {}
+impl<T: DualNum<Primitive = f64> + Copy + Send + Sync> Real for T {}
+
+/// Converts a constant into any scalar type.
+#[inline(always)]
+pub fn c<S: Real>(x: f64) -> S {
+    S::from(x)
+}
+
+/// A 3-vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3<S>(pub [S; 3]);
+
+/// A 3x3 matrix, row-major: `self.0[row][col]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct M3<S>(pub [[S; 3]; 3]);
+
+impl<S: Real> V3<S> {
+    #[inline(always)]
+    pub fn zero() -> Self {
+        V3([S::zero(); 3])
+    }
+    #[inline(always)]
+    pub fn new(x: S, y: S, z: S) -> Self {
+        V3([x, y, z])
+    }
+    #[inline(always)]
+    pub fn from_f64(v: [f64; 3]) -> Self {
+        V3([c(v[0]), c(v[1]), c(v[2])])
+    }
+    #[inline(always)]
+    pub fn dot(&self, o: &Self) -> S {
+        self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
+    }
+    #[inline(always)]
+    pub fn cross(&self, o: &Self) -> Self {
+        let a = &self.0;
+        let b = &o.0;
+        V3([
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ])
+    }
+    #[inline(always)]
+    pub fn scale(&self, s: S) -> Self {
+        V3([self.0[0] * s, self.0[1] * s, self.0[2] * s])
+    }
+    #[inline(always)]
+    pub fn norm_squared(&self) -> S {
+        self.dot(self)
+    }
+    /// The real (f64) part of each component.
+    pub fn re(&self) -> [f64; 3] {
+        [self.0[0].re(), self.0[1].re(), self.0[2].re()]
+    }
+}
+
+impl<S: Real> Add for V3<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
+    }
+}
+impl<S: Real> Sub for V3<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    }
+}
+impl<S: Real> Neg for V3<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        V3([-self.0[0], -self.0[1], -self.0[2]])
+    }
+}
+impl<S: Real> AddAssign for V3<S> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+impl<S: Real> SubAssign for V3<S> {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+
+impl<S: Real> M3<S> {
+    #[inline(always)]
+    pub fn identity() -> Self {
+        let (o, z) = (S::one(), S::zero());
+        M3([[o, z, z], [z, o, z], [z, z, o]])
+    }
+    #[inline(always)]
+    pub fn zero() -> Self {
+        M3([[S::zero(); 3]; 3])
+    }
+    pub fn from_f64(m: [[f64; 3]; 3]) -> Self {
+        let mut r = Self::zero();
+        for i in 0..3 {
+            for j in 0..3 {
+                r.0[i][j] = c(m[i][j]);
+            }
+        }
+        r
+    }
+    #[inline(always)]
+    pub fn mul_vec(&self, v: &V3<S>) -> V3<S> {
+        let m = &self.0;
+        let v = &v.0;
+        V3([
+            m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+        ])
+    }
+    /// `self^T v`.
+    #[inline(always)]
+    pub fn tr_mul_vec(&self, v: &V3<S>) -> V3<S> {
+        let m = &self.0;
+        let v = &v.0;
+        V3([
+            m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
+            m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
+            m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
+        ])
+    }
+    #[inline(always)]
+    pub fn mul(&self, o: &Self) -> Self {
+        let mut r = Self::zero();
+        for i in 0..3 {
+            for j in 0..3 {
+                r.0[i][j] = self.0[i][0] * o.0[0][j] + self.0[i][1] * o.0[1][j] + self.0[i][2] * o.0[2][j];
+            }
+        }
+        r
+    }
+    #[inline(always)]
+    pub fn transpose(&self) -> Self {
+        let m = &self.0;
+        M3([
+            [m[0][0], m[1][0], m[2][0]],
+            [m[0][1], m[1][1], m[2][1]],
+            [m[0][2], m[1][2], m[2][2]],
+        ])
+    }
+    /// Column `j`.
+    #[inline(always)]
+    pub fn col(&self, j: usize) -> V3<S> {
+        V3([self.0[0][j], self.0[1][j], self.0[2][j]])
+    }
+    #[inline(always)]
+    pub fn add(&self, o: &Self) -> Self {
+        let mut r = *self;
+        for i in 0..3 {
+            for j in 0..3 {
+                r.0[i][j] += o.0[i][j];
+            }
+        }
+        r
+    }
+    /// The cross-product matrix `[v]x` with `[v]x w = v x w`.
+    #[inline(always)]
+    pub fn skew(v: &V3<S>) -> Self {
+        let z = S::zero();
+        let v = &v.0;
+        M3([[z, -v[2], v[1]], [v[2], z, -v[0]], [-v[1], v[0], z]])
+    }
+    pub fn re(&self) -> [[f64; 3]; 3] {
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = self.0[i][j].re();
+            }
+        }
+        r
+    }
+}
+
+/// `R^T A R` for a symmetric `A`, i.e. a rotational inertia re-expressed in rotated axes.
+#[inline(always)]
+pub fn congruence_tr<S: Real>(r: &M3<S>, a: &M3<S>) -> M3<S> {
+    r.transpose().mul(&a.mul(r))
+}
+
+/// `R A R^T`.
+#[inline(always)]
+pub fn congruence<S: Real>(r: &M3<S>, a: &M3<S>) -> M3<S> {
+    r.mul(&a.mul(&r.transpose()))
+}

@@ -1,0 +1,1 @@
+//! motus-report
