@@ -39,7 +39,13 @@ pub trait Nlp {
     fn dims(&self) -> NlpDims;
 
     /// Variable and constraint bounds; each slice has the length given by `dims`.
-    fn bounds(&self, x_lower: &mut [f64], x_upper: &mut [f64], g_lower: &mut [f64], g_upper: &mut [f64]);
+    fn bounds(
+        &self,
+        x_lower: &mut [f64],
+        x_upper: &mut [f64],
+        g_lower: &mut [f64],
+        g_upper: &mut [f64],
+    );
 
     /// The initial guess.
     fn initial_point(&self, x: &mut [f64]);

@@ -1,0 +1,153 @@
+//! Exact first and second derivatives of small "local" functions by forward-mode
+//! automatic differentiation (num-dual).
+//!
+//! Every nonlinear piece of a transcription is a function `y = f(x_local)` of a few NLP
+//! variables, written once, generic over the scalar. Jacobians are computed in chunks
+//! of [`WIDTH`] directions with `DualSVec64<WIDTH>`; the Hessian of a weighted sum
+//! `sum_r w_r y_r` with `HyperDualSVec64<1, WIDTH>` (one row direction times a chunk of
+//! column directions), lower triangle only: about L^2 / (2 WIDTH) evaluations for L
+//! local variables.
+
+use motus_model::{Data, Model, Real};
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+
+/// Directions propagated per evaluation.
+pub const WIDTH: usize = 8;
+
+pub type D1 = DualSVec64<WIDTH>;
+pub type D2 = HyperDualSVec64<1, WIDTH>;
+
+/// Per-scalar scratch space for local functions: a dynamics workspace and a few
+/// vectors, sized once for the model.
+pub struct Scratch<S> {
+    pub data: Data<S>,
+    pub q: Vec<S>,
+    pub qd: Vec<S>,
+    pub qdd: Vec<S>,
+    pub tau: Vec<S>,
+    pub extra: Vec<S>,
+}
+
+impl<S: Real> Scratch<S> {
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            data: Data::new(model),
+            q: vec![S::zero(); n],
+            qd: vec![S::zero(); n],
+            qdd: vec![S::zero(); n],
+            tau: vec![S::zero(); n],
+            extra: Vec::new(),
+        }
+    }
+}
+
+/// A function of a local variable vector, generic over the scalar.
+pub trait LocalFunction {
+    fn inputs(&self) -> usize;
+    fn outputs(&self) -> usize;
+    /// `out` has length `outputs()`.
+    fn eval<S: Real>(&self, x: &[S], out: &mut [S], scratch: &mut Scratch<S>);
+}
+
+/// Scratch vectors of dual numbers, sized on first use and reused.
+#[derive(Default)]
+pub struct AdBuffers {
+    x1: Vec<D1>,
+    y1: Vec<D1>,
+    x2: Vec<D2>,
+    y2: Vec<D2>,
+}
+
+/// Values and Jacobian (row-major, outputs x inputs) of `f` at `x`.
+pub fn jacobian<F: LocalFunction>(
+    f: &F,
+    x: &[f64],
+    values: &mut [f64],
+    jac: &mut [f64],
+    scratch: &mut Scratch<D1>,
+    buf: &mut AdBuffers,
+) {
+    let (ni, no) = (f.inputs(), f.outputs());
+    buf.x1.resize(ni, D1::from(0.0));
+    buf.y1.resize(no, D1::from(0.0));
+    let mut start = 0;
+    while start < ni.max(1) {
+        let end = (start + WIDTH).min(ni);
+        for (i, (xi, &v)) in buf.x1.iter_mut().zip(x).enumerate() {
+            let eps = if (start..end).contains(&i) {
+                Derivative::derivative_generic(Const::<WIDTH>, U1, i - start)
+            } else {
+                Derivative::none()
+            };
+            *xi = D1::new(v, eps);
+        }
+        f.eval(&buf.x1, &mut buf.y1, scratch);
+        for (r, y) in buf.y1.iter().enumerate() {
+            if start == 0 {
+                values[r] = y.re;
+            }
+            let row = &mut jac[r * ni..(r + 1) * ni];
+            match &y.eps.0 {
+                Some(e) => {
+                    for i in start..end {
+                        row[i] = e[i - start];
+                    }
+                }
+                None => row[start..end].iter_mut().for_each(|v| *v = 0.0),
+            }
+        }
+        if ni == 0 {
+            break;
+        }
+        start = end;
+    }
+}
+
+/// Lower triangle (row-major packed: (0,0), (1,0), (1,1), (2,0), ...) of the Hessian of
+/// `sum_r weights[r] f_r(x)`, added into `hess` (length L (L + 1) / 2).
+pub fn weighted_hessian<F: LocalFunction>(
+    f: &F,
+    x: &[f64],
+    weights: &[f64],
+    hess: &mut [f64],
+    scratch: &mut Scratch<D2>,
+    buf: &mut AdBuffers,
+) {
+    let (ni, no) = (f.inputs(), f.outputs());
+    if weights.iter().all(|w| *w == 0.0) {
+        return;
+    }
+    buf.x2.resize(ni, D2::from(0.0));
+    buf.y2.resize(no, D2::from(0.0));
+    for i in 0..ni {
+        let mut start = 0;
+        while start <= i {
+            let end = (start + WIDTH).min(i + 1);
+            for (m, (xm, &v)) in buf.x2.iter_mut().zip(x).enumerate() {
+                let mut d = D2::from_re(v);
+                if m == i {
+                    d = d.derivative1(0);
+                }
+                if (start..end).contains(&m) {
+                    d = d.derivative2(m - start);
+                }
+                *xm = d;
+            }
+            f.eval(&buf.x2, &mut buf.y2, scratch);
+            let base = i * (i + 1) / 2;
+            for (y, &w) in buf.y2.iter().zip(weights) {
+                if w == 0.0 {
+                    continue;
+                }
+                if let Some(e) = &y.eps1eps2.0 {
+                    for j in start..end {
+                        hess[base + j] += w * e[(0, j - start)];
+                    }
+                }
+            }
+            start = end;
+        }
+    }
+}

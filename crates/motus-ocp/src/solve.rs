@@ -1,0 +1,190 @@
+//! Solving a transcribed problem and reconstructing the continuous trajectory.
+//!
+//! The trajectory is sampled on a uniform grid with the interpolation the
+//! discretization implies: q, qd, qdd from the parameterization; tau by inverse
+//! dynamics (differential inclusion), by linear interpolation of the torque variables
+//! (direct collocation), or by forward integration with the optimal torques (state
+//! variable elimination, where q and qd come from the integrator).
+
+use crate::task::{Formulation, Problem};
+use crate::transcription::{Transcription, TranscriptionError};
+use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
+use motus_model::Data;
+use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolverOptions};
+
+/// A trajectory sampled at increasing times, arrays indexed [sample][joint].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Samples {
+    pub time: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub qd: Vec<Vec<f64>>,
+    pub qdd: Vec<Vec<f64>>,
+    pub tau: Vec<Vec<f64>>,
+}
+
+/// The result of one solve.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub solution: Solution,
+    pub final_time: f64,
+    pub trajectory: Samples,
+    /// (term name, weight, unweighted value)
+    pub objective_terms: Vec<(String, f64, f64)>,
+    pub variables: usize,
+    pub constraints: usize,
+    pub jacobian_nonzeros: usize,
+    pub exact_hessian: bool,
+}
+
+/// Builds the NLP, solves it and reconstructs the trajectory.
+pub fn solve_problem(
+    problem: Problem,
+    solver: &dyn NlpSolver,
+    options: &SolverOptions,
+    initial: Option<&[f64]>,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> Result<(Outcome, Transcription), TranscriptionError> {
+    let mut nlp = Transcription::new(problem)?;
+    if let Some(x) = initial {
+        if x.len() == nlp.variables() {
+            nlp.set_initial_point(x);
+        }
+    }
+    let mut options = options.clone();
+    if !nlp.has_exact_hessian() {
+        options.hessian = motus_solve::HessianMode::Lbfgs;
+    }
+    let solution = solver.solve(&mut nlp, &options, observer);
+    let outcome = outcome_of(&mut nlp, solution);
+    Ok((outcome, nlp))
+}
+
+/// Packs a solution with its reconstructed trajectory.
+pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
+    let dims = nlp.dims();
+    let x = solution.x.clone();
+    let final_time = nlp.final_time(&x);
+    let samples_count = (10 * nlp.problem.method.intervals + 1).clamp(101, 2001);
+    let trajectory = reconstruct(nlp, &x, samples_count);
+    let objective_terms = nlp.objective_terms(&x);
+    Outcome {
+        solution,
+        final_time,
+        trajectory,
+        objective_terms,
+        variables: dims.variables,
+        constraints: dims.constraints,
+        jacobian_nonzeros: dims.jacobian_nonzeros,
+        exact_hessian: nlp.has_exact_hessian(),
+    }
+}
+
+/// Samples the continuous trajectory of a solution vector at `count` uniform times.
+pub fn reconstruct(nlp: &Transcription, x: &[f64], count: usize) -> Samples {
+    let p: &Problem = &nlp.problem;
+    let n = p.model.dof();
+    let t_final = nlp.final_time(x);
+    let mut out = Samples::default();
+    let mut data = Data::<f64>::new(&p.model);
+    let s_of = |k: usize| k as f64 / (count - 1) as f64;
+    match (&nlp.discretization, nlp.shooting_block()) {
+        (Some(d), _) => {
+            let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
+            let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            // Torque variables of direct collocation, at the evaluation points (sorted in s).
+            let tau_vars = nlp.tau_variables(x);
+            for k in 0..count {
+                let s = s_of(k);
+                d.sample(xs, s, &mut q, &mut dq, &mut ddq);
+                let qd: Vec<f64> = dq.iter().map(|v| v / t_final).collect();
+                let qdd: Vec<f64> = ddq.iter().map(|v| v / (t_final * t_final)).collect();
+                let tau = if nlp.formulation == Formulation::DirectCollocation {
+                    interpolate_points(d.points.iter().map(|p| p.s), tau_vars, n, s)
+                } else {
+                    inverse_dynamics(&p.model, &mut data, &q, &qd, &qdd, &p.loads).to_vec()
+                };
+                out.time.push(s * t_final);
+                out.q.push(q.clone());
+                out.qd.push(qd);
+                out.qdd.push(qdd);
+                out.tau.push(tau);
+            }
+        }
+        (None, Some(shoot)) => {
+            // Integrate with a fine step and record the states at the sample times.
+            let nint = shoot.intervals;
+            let tau_vars = nlp.tau_variables(x);
+            let node_s: Vec<f64> = (0..=nint).map(|i| i as f64 / nint as f64).collect();
+            let steps = (count - 1) * 8;
+            let dt = t_final / steps as f64;
+            let mut q = p.q0.clone();
+            let mut qd = p.qd0.clone();
+            let tau_at = |s: f64| interpolate_points(node_s.iter().copied(), tau_vars, n, s);
+            let accel = |q: &[f64], qd: &[f64], s: f64, data: &mut Data<f64>| -> Vec<f64> {
+                let tau = tau_at(s);
+                forward_dynamics(&p.model, data, q, qd, &tau, &p.loads)
+                    .map(|a| a.to_vec())
+                    .unwrap_or_else(|_| vec![f64::NAN; n])
+            };
+            for step in 0..=steps {
+                let s = step as f64 / steps as f64;
+                if step % 8 == 0 {
+                    let qdd = accel(&q, &qd, s, &mut data);
+                    out.time.push(s * t_final);
+                    out.q.push(q.clone());
+                    out.qd.push(qd.clone());
+                    out.qdd.push(qdd);
+                    out.tau.push(tau_at(s));
+                }
+                if step == steps {
+                    break;
+                }
+                let ds = 1.0 / steps as f64;
+                let k1v = qd.clone();
+                let k1a = accel(&q, &qd, s, &mut data);
+                let mid = |base: &[f64], k: &[f64], h: f64| -> Vec<f64> {
+                    base.iter().zip(k).map(|(b, k)| b + h * dt * k).collect()
+                };
+                let (q2, qd2) = (mid(&q, &k1v, 0.5), mid(&qd, &k1a, 0.5));
+                let k2a = accel(&q2, &qd2, s + 0.5 * ds, &mut data);
+                let (q3, qd3) = (mid(&q, &qd2, 0.5), mid(&qd, &k2a, 0.5));
+                let k3a = accel(&q3, &qd3, s + 0.5 * ds, &mut data);
+                let (q4, qd4) = (mid(&q, &qd3, 1.0), mid(&qd, &k3a, 1.0));
+                let k4a = accel(&q4, &qd4, s + ds, &mut data);
+                for j in 0..n {
+                    q[j] += dt / 6.0 * (k1v[j] + 2.0 * qd2[j] + 2.0 * qd3[j] + qd4[j]);
+                    qd[j] += dt / 6.0 * (k1a[j] + 2.0 * k2a[j] + 2.0 * k3a[j] + k4a[j]);
+                }
+            }
+        }
+        (None, None) => {}
+    }
+    out
+}
+
+/// Linear interpolation in s of per-point vectors stored point-major in `values`.
+fn interpolate_points(
+    points: impl Iterator<Item = f64>,
+    values: &[f64],
+    n: usize,
+    s: f64,
+) -> Vec<f64> {
+    let ps: Vec<f64> = points.collect();
+    let m = ps.len();
+    if m == 0 {
+        return vec![0.0; n];
+    }
+    let k = ps.partition_point(|&x| x <= s).clamp(1, m.max(2) - 1);
+    if m == 1 {
+        return values[..n].to_vec();
+    }
+    let (a, b) = (ps[k - 1], ps[k]);
+    let u = if b > a {
+        ((s - a) / (b - a)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (0..n)
+        .map(|j| (1.0 - u) * values[(k - 1) * n + j] + u * values[k * n + j])
+        .collect()
+}

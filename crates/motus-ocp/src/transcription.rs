@@ -1,0 +1,1040 @@
+//! Transcription of a [`Problem`] into one sparse NLP (Table 1 of Wang et al. 2005).
+//!
+//! Variables, in this order: T (when free), the discretization's state variables
+//! (direct collocation and differential inclusion), the torques at the evaluation points
+//! (direct collocation) or at the grid points (state variable elimination).
+//!
+//! Constraints: the rows of the nonlinear blocks (equations of motion or torque limits
+//! at every evaluation point, end-effector targets and bounds), then linear rows
+//! (boundary conditions that are not a single variable, path bounds on q where q is a
+//! combination of variables, velocity and acceleration limits, Hermite continuity).
+//! A condition on a quantity that *is* one variable becomes a bound on that variable,
+//! which is why central differences give Table 4's counts exactly.
+//!
+//! The sparsity patterns are fixed here; evaluations write values in that order.
+
+use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
+use crate::blocks::{LocalForm, PointBlock, PointOutputs, TargetBlock};
+use crate::discretization::{Discretization, DiscretizationKind, LinearForm, PointForms};
+use crate::shooting::ShootingBlock;
+use crate::task::{FinalTime, Formulation, HessianChoice, Problem, Term};
+use motus_solve::{EvalError, Nlp, NlpDims};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Why a problem cannot be transcribed with the chosen method.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TranscriptionError {
+    #[error("{0}")]
+    Discretization(#[from] crate::discretization::DiscretizationError),
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// A nonlinear block of the NLP.
+#[derive(Debug, Clone)]
+enum BlockFn {
+    Point(PointBlock),
+    Target(TargetBlock),
+    Shooting(ShootingBlock),
+}
+
+impl LocalFunction for BlockFn {
+    fn inputs(&self) -> usize {
+        match self {
+            BlockFn::Point(b) => b.inputs(),
+            BlockFn::Target(b) => b.inputs(),
+            BlockFn::Shooting(b) => b.inputs(),
+        }
+    }
+    fn outputs(&self) -> usize {
+        match self {
+            BlockFn::Point(b) => b.outputs(),
+            BlockFn::Target(b) => b.outputs(),
+            BlockFn::Shooting(b) => b.outputs(),
+        }
+    }
+    fn eval<S: motus_model::Real>(&self, x: &[S], out: &mut [S], sc: &mut Scratch<S>) {
+        match self {
+            BlockFn::Point(b) => b.eval(x, out, sc),
+            BlockFn::Target(b) => b.eval(x, out, sc),
+            BlockFn::Shooting(b) => b.eval(x, out, sc),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Block {
+    f: BlockFn,
+    /// Global index of each local variable.
+    vars: Vec<usize>,
+    /// Global constraint row of each output; the objective output (if any) is last.
+    rows: Vec<usize>,
+    has_objective: bool,
+    /// Positions in the Jacobian values of (output row r, local var m), row-major.
+    jac_pos: Vec<usize>,
+    /// Positions in the Hessian values of the packed local lower triangle.
+    hess_pos: Vec<usize>,
+}
+
+/// value = sum c x + t_coef T^t_power, a row linear in x.
+#[derive(Debug, Clone)]
+struct LinearRow {
+    row: usize,
+    terms: Vec<(usize, f64)>,
+    t_coef: f64,
+    t_power: i32,
+    jac_pos: Vec<usize>,
+    t_jac_pos: Option<usize>,
+    t_hess_pos: Option<usize>,
+}
+
+/// Where the variables are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layout {
+    pub time: Option<usize>,
+    pub state_offset: usize,
+    pub state_count: usize,
+    pub tau_offset: usize,
+    pub tau_count: usize,
+}
+
+/// The transcribed problem, an [`Nlp`].
+pub struct Transcription {
+    pub problem: Arc<Problem>,
+    pub formulation: Formulation,
+    /// The discretization (for state variable elimination: none).
+    pub discretization: Option<Discretization>,
+    pub layout: Layout,
+    n_vars: usize,
+    n_cons: usize,
+    x_lower: Vec<f64>,
+    x_upper: Vec<f64>,
+    g_lower: Vec<f64>,
+    g_upper: Vec<f64>,
+    x0: Vec<f64>,
+    blocks: Vec<Block>,
+    linear: Vec<LinearRow>,
+    /// Linear objective terms (global var, coefficient): the time term.
+    objective_linear: Vec<(usize, f64)>,
+    objective_constant: f64,
+    jac_structure: Vec<(usize, usize)>,
+    hess_structure: Option<Vec<(usize, usize)>>,
+    // Workspaces.
+    s0: Scratch<f64>,
+    s1: Scratch<D1>,
+    s2: Scratch<D2>,
+    ad: AdBuffers,
+    local_x: Vec<f64>,
+    local_y: Vec<f64>,
+    local_jac: Vec<f64>,
+    local_w: Vec<f64>,
+    local_h: Vec<f64>,
+    // First-order cache: x, objective gradient, Jacobian values.
+    cache_x: Vec<f64>,
+    cache_valid: bool,
+    cache_grad: Vec<f64>,
+    cache_jac: Vec<f64>,
+    cache_g: Vec<f64>,
+    cache_f: f64,
+}
+
+fn t_value(p: &Problem) -> f64 {
+    match p.time {
+        FinalTime::Fixed(t) => t,
+        FinalTime::Free { guess, .. } => guess,
+    }
+}
+
+struct Builder {
+    n_cons: usize,
+    g_lower: Vec<f64>,
+    g_upper: Vec<f64>,
+    linear: Vec<LinearRow>,
+}
+
+impl Builder {
+    fn row(&mut self, lo: f64, hi: f64) -> usize {
+        self.g_lower.push(lo);
+        self.g_upper.push(hi);
+        self.n_cons += 1;
+        self.n_cons - 1
+    }
+    fn linear_row(
+        &mut self,
+        terms: Vec<(usize, f64)>,
+        t_coef: f64,
+        t_power: i32,
+        lo: f64,
+        hi: f64,
+    ) {
+        let row = self.row(lo, hi);
+        self.linear.push(LinearRow {
+            row,
+            terms,
+            t_coef,
+            t_power,
+            jac_pos: vec![],
+            t_jac_pos: None,
+            t_hess_pos: None,
+        });
+    }
+}
+
+impl Transcription {
+    pub fn new(problem: Problem) -> Result<Self, TranscriptionError> {
+        let problem = Arc::new(problem);
+        let p = &*problem;
+        let n = p.model.dof();
+        let method = &p.method;
+        let formulation = method.formulation;
+        let free = p.free_time();
+        let mut n_vars = 0;
+        let time_var = if free {
+            n_vars += 1;
+            Some(0)
+        } else {
+            None
+        };
+        let fixed_t = t_value(p);
+        let mut x_lower = Vec::new();
+        let mut x_upper = Vec::new();
+        if let FinalTime::Free { lower, upper, .. } = p.time {
+            x_lower.push(lower);
+            x_upper.push(upper);
+        }
+        let mut b = Builder {
+            n_cons: 0,
+            g_lower: vec![],
+            g_upper: vec![],
+            linear: vec![],
+        };
+        let mut blocks = Vec::new();
+        let mut objective_linear = Vec::new();
+        let has_integral = p
+            .terms
+            .iter()
+            .any(|(w, t)| *w != 0.0 && !matches!(t, Term::Time));
+        for (w, t) in &p.terms {
+            if matches!(t, Term::Time) {
+                if let Some(tv) = time_var {
+                    objective_linear.push((tv, *w));
+                }
+            }
+        }
+        let discretization;
+        let layout;
+        let mut x0;
+
+        if formulation == Formulation::StateElimination {
+            if p.acceleration_bound.is_some()
+                || !p.point_bounds.is_empty()
+                || p.velocity_bounds.iter().any(|v| v.is_finite())
+            {
+                return Err(TranscriptionError::Unsupported(
+                    "state variable elimination supports joint-position path bounds only; velocity, acceleration and end-effector path bounds need dc or di".into(),
+                ));
+            }
+            let nint = method.intervals;
+            if nint < 1 {
+                return Err(TranscriptionError::Unsupported(
+                    "`intervals` must be at least 1".into(),
+                ));
+            }
+            let tau_offset = n_vars;
+            let tau_count = (nint + 1) * n;
+            for _ in 0..=nint {
+                for &(lo, hi) in &p.torque_bounds {
+                    x_lower.push(lo);
+                    x_upper.push(hi);
+                }
+            }
+            n_vars += tau_count;
+            layout = Layout {
+                time: time_var,
+                state_offset: tau_offset,
+                state_count: 0,
+                tau_offset,
+                tau_count,
+            };
+            let bounded_joints: Vec<usize> = (0..n)
+                .filter(|&j| p.q_bounds[j].0.is_finite() || p.q_bounds[j].1.is_finite())
+                .collect();
+            let block = ShootingBlock {
+                problem: Arc::clone(&problem),
+                intervals: nint,
+                substeps: method.shooting_substeps,
+                time: time_var,
+                fixed_time: fixed_t,
+                tau_offset,
+                inputs: n_vars,
+                bounded_joints: bounded_joints.clone(),
+                with_objective: has_integral,
+            };
+            let mut rows = Vec::new();
+            for _ in 0..block.final_rows() {
+                rows.push(b.row(0.0, 0.0));
+            }
+            for &j in &bounded_joints {
+                for _ in 0..nint {
+                    rows.push(b.row(p.q_bounds[j].0, p.q_bounds[j].1));
+                }
+            }
+            blocks.push(Block {
+                f: BlockFn::Shooting(block),
+                vars: (0..n_vars).collect(),
+                rows,
+                has_objective: has_integral,
+                jac_pos: vec![],
+                hess_pos: vec![],
+            });
+            discretization = None;
+            x0 = vec![0.0; n_vars];
+            if let Some(tv) = time_var {
+                x0[tv] = fixed_t;
+            }
+            // Torques of the inverse dynamics of the linear-interpolation guess.
+            let guess = guess_profile(p);
+            let mut data = motus_model::Data::<f64>::new(&p.model);
+            let (mut q, mut dq) = (vec![0.0; n], vec![0.0; n]);
+            for i in 0..=nint {
+                let s = i as f64 / nint as f64;
+                guess(s, &mut q, &mut dq);
+                let qd: Vec<f64> = dq.iter().map(|v| v / fixed_t).collect();
+                let tau = motus_model::dynamics::inverse_dynamics(
+                    &p.model,
+                    &mut data,
+                    &q,
+                    &qd,
+                    &vec![0.0; n],
+                    &p.loads,
+                );
+                for j in 0..n {
+                    let (lo, hi) = p.torque_bounds[j];
+                    x0[tau_offset + i * n + j] = tau[j].clamp(lo, hi);
+                }
+            }
+        } else {
+            let kind = method.discretization;
+            let d = Discretization::new(kind, n, method.intervals, p.control_points())?;
+            let state_offset = n_vars;
+            n_vars += d.state_variables;
+            x_lower.resize(n_vars, f64::NEG_INFINITY);
+            x_upper.resize(n_vars, f64::INFINITY);
+            let points = d.points.len();
+            let (tau_offset, tau_count) = if formulation == Formulation::DirectCollocation {
+                let off = n_vars;
+                for _ in 0..points {
+                    for &(lo, hi) in &p.torque_bounds {
+                        x_lower.push(lo);
+                        x_upper.push(hi);
+                    }
+                }
+                n_vars += points * n;
+                (off, points * n)
+            } else {
+                (n_vars, 0)
+            };
+            layout = Layout {
+                time: time_var,
+                state_offset,
+                state_count: d.state_variables,
+                tau_offset,
+                tau_count,
+            };
+            let shift = |f: &LinearForm| -> Vec<(usize, f64)> {
+                f.terms
+                    .iter()
+                    .map(|&(i, c)| (i + state_offset, c))
+                    .collect()
+            };
+            let torque_limited = p
+                .torque_bounds
+                .iter()
+                .any(|(lo, hi)| lo.is_finite() || hi.is_finite());
+
+            // Point blocks.
+            for (k, pf) in d.points.iter().enumerate() {
+                let torques = formulation == Formulation::DifferentialInclusion && torque_limited;
+                let defects = (formulation == Formulation::DirectCollocation)
+                    .then(|| (0..n).map(|j| tau_offset + k * n + j).collect::<Vec<_>>());
+                let point_coords: Vec<(usize, usize)> = p
+                    .point_bounds
+                    .iter()
+                    .map(|pb| (pb.point, pb.axis))
+                    .collect();
+                let objective_weight = has_integral.then_some(d.weights[k]);
+                if !torques
+                    && defects.is_none()
+                    && point_coords.is_empty()
+                    && objective_weight.is_none()
+                {
+                    continue;
+                }
+                let mut vars: Vec<usize> = time_var.into_iter().collect();
+                vars.extend(pf.variables().into_iter().map(|v| v + state_offset));
+                let tau_globals = defects.clone();
+                if let Some(t) = &tau_globals {
+                    vars.extend(t.iter().copied());
+                }
+                let local: HashMap<usize, usize> =
+                    vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
+                let to_local = |f: &LinearForm| -> LocalForm {
+                    f.terms
+                        .iter()
+                        .map(|&(i, c)| (local[&(i + state_offset)], c))
+                        .collect()
+                };
+                let mut rows = Vec::new();
+                if torques {
+                    for &(lo, hi) in &p.torque_bounds {
+                        rows.push(b.row(lo, hi));
+                    }
+                }
+                if defects.is_some() {
+                    for _ in 0..n {
+                        rows.push(b.row(0.0, 0.0));
+                    }
+                }
+                for pb in &p.point_bounds {
+                    rows.push(b.row(pb.lower, pb.upper));
+                }
+                let block = PointBlock {
+                    problem: Arc::clone(&problem),
+                    time: time_var.map(|_| 0),
+                    fixed_time: fixed_t,
+                    q: pf.q.iter().map(to_local).collect(),
+                    dq: pf.dq.iter().map(to_local).collect(),
+                    ddq: pf.ddq.iter().map(to_local).collect(),
+                    inputs: vars.len(),
+                    outputs: PointOutputs {
+                        torques,
+                        defects: tau_globals.map(|t| t.iter().map(|g| local[g]).collect()),
+                        point_coords,
+                        objective_weight,
+                    },
+                };
+                blocks.push(Block {
+                    f: BlockFn::Point(block),
+                    vars,
+                    rows,
+                    has_objective: objective_weight.is_some(),
+                    jac_pos: vec![],
+                    hess_pos: vec![],
+                });
+            }
+
+            // Final end-effector targets.
+            if !p.final_points.is_empty() {
+                let vars: Vec<usize> = d
+                    .end
+                    .variables()
+                    .into_iter()
+                    .map(|v| v + state_offset)
+                    .collect();
+                let local: HashMap<usize, usize> =
+                    vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
+                let q = d
+                    .end
+                    .q
+                    .iter()
+                    .map(|f| {
+                        f.terms
+                            .iter()
+                            .map(|&(i, c)| (local[&(i + state_offset)], c))
+                            .collect()
+                    })
+                    .collect();
+                let rows = (0..3 * p.final_points.len())
+                    .map(|_| b.row(0.0, 0.0))
+                    .collect();
+                blocks.push(Block {
+                    f: BlockFn::Target(TargetBlock {
+                        problem: Arc::clone(&problem),
+                        q,
+                        inputs: vars.len(),
+                    }),
+                    vars,
+                    rows,
+                    has_objective: false,
+                    jac_pos: vec![],
+                    hess_pos: vec![],
+                });
+            }
+
+            // Boundary conditions: q(0) = q0, q'(0) = T qd0, and the given final ones.
+            let mut conditions: Vec<(&PointForms, &[f64], &[f64])> = Vec::new();
+            let zeros = vec![f64::NAN; n];
+            conditions.push((&d.start, &p.q0, &p.qd0));
+            let qf = p.q_final.as_deref().unwrap_or(&zeros);
+            let qdf = p.qd_final.as_deref().unwrap_or(&zeros);
+            conditions.push((&d.end, qf, qdf));
+            for (forms, q, qd) in conditions {
+                for j in 0..n {
+                    if !q[j].is_nan() {
+                        equate(
+                            &mut b,
+                            &mut x_lower,
+                            &mut x_upper,
+                            shift(&forms.q[j]),
+                            0.0,
+                            q[j],
+                            time_var,
+                            fixed_t,
+                        );
+                    }
+                    if !qd[j].is_nan() {
+                        equate(
+                            &mut b,
+                            &mut x_lower,
+                            &mut x_upper,
+                            shift(&forms.dq[j]),
+                            qd[j],
+                            0.0,
+                            time_var,
+                            fixed_t,
+                        );
+                    }
+                }
+            }
+            for e in &d.equalities {
+                b.linear_row(shift(e), 0.0, 0, 0.0, 0.0);
+            }
+            // Point-wise bounds at the evaluation points.
+            for pf in &d.points {
+                for j in 0..n {
+                    let (lo, hi) = p.q_bounds[j];
+                    if lo.is_finite() || hi.is_finite() {
+                        let f = shift(&pf.q[j]);
+                        match pf.q[j].single_variable() {
+                            Some(v) => {
+                                let v = v + state_offset;
+                                x_lower[v] = x_lower[v].max(lo);
+                                x_upper[v] = x_upper[v].min(hi);
+                            }
+                            None => b.linear_row(f, 0.0, 0, lo, hi),
+                        }
+                    }
+                    for (limit, form, power) in [
+                        (p.velocity_bounds[j], &pf.dq[j], 1),
+                        (p.acceleration_bound.unwrap_or(f64::INFINITY), &pf.ddq[j], 2),
+                    ] {
+                        if !limit.is_finite() {
+                            continue;
+                        }
+                        let f = shift(form);
+                        if time_var.is_some() {
+                            b.linear_row(f.clone(), -limit, power, f64::NEG_INFINITY, 0.0);
+                            b.linear_row(f, limit, power, 0.0, f64::INFINITY);
+                        } else {
+                            let m = limit * fixed_t.powi(power);
+                            match form.single_variable() {
+                                Some(v) => {
+                                    let v = v + state_offset;
+                                    x_lower[v] = x_lower[v].max(-m);
+                                    x_upper[v] = x_upper[v].min(m);
+                                }
+                                None => b.linear_row(f, 0.0, 0, -m, m),
+                            }
+                        }
+                    }
+                }
+            }
+            // Initial guess: the profile fitted by the discretization, torques by inverse dynamics.
+            x0 = vec![0.0; n_vars];
+            if let Some(tv) = time_var {
+                x0[tv] = fixed_t;
+            }
+            let guess = guess_profile(p);
+            let xs = d.fit(&guess);
+            x0[state_offset..state_offset + d.state_variables].copy_from_slice(&xs);
+            if formulation == Formulation::DirectCollocation {
+                let mut data = motus_model::Data::<f64>::new(&p.model);
+                let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                for (k, pf) in d.points.iter().enumerate() {
+                    for j in 0..n {
+                        q[j] = pf.q[j].eval(&xs);
+                        qd[j] = pf.dq[j].eval(&xs) / fixed_t;
+                        qdd[j] = pf.ddq[j].eval(&xs) / (fixed_t * fixed_t);
+                    }
+                    let tau = motus_model::dynamics::inverse_dynamics(
+                        &p.model, &mut data, &q, &qd, &qdd, &p.loads,
+                    );
+                    for j in 0..n {
+                        x0[tau_offset + k * n + j] = tau[j];
+                    }
+                }
+            }
+            discretization = Some(d);
+        }
+        for (lo, hi) in x_lower.iter().zip(&x_upper) {
+            if lo > hi {
+                return Err(TranscriptionError::Unsupported(
+                    "the bounds contradict each other (e.g. a boundary condition outside a path bound)".into(),
+                ));
+            }
+        }
+        // Project the guess into the bounds.
+        for ((x, lo), hi) in x0.iter_mut().zip(&x_lower).zip(&x_upper) {
+            *x = x.clamp(*lo, *hi);
+        }
+
+        let n_cons = b.n_cons;
+        let mut t = Transcription {
+            formulation,
+            discretization,
+            layout,
+            n_vars,
+            n_cons,
+            x_lower,
+            x_upper,
+            g_lower: b.g_lower,
+            g_upper: b.g_upper,
+            x0,
+            blocks,
+            linear: b.linear,
+            objective_linear,
+            objective_constant: 0.0,
+            jac_structure: vec![],
+            hess_structure: None,
+            s0: Scratch::new(&p.model),
+            s1: Scratch::new(&p.model),
+            s2: Scratch::new(&p.model),
+            ad: AdBuffers::default(),
+            local_x: vec![],
+            local_y: vec![],
+            local_jac: vec![],
+            local_w: vec![],
+            local_h: vec![],
+            cache_x: vec![],
+            cache_valid: false,
+            cache_grad: vec![0.0; n_vars],
+            cache_jac: vec![],
+            cache_g: vec![0.0; n_cons],
+            cache_f: 0.0,
+            problem: Arc::clone(&problem),
+        };
+        t.build_structure();
+        Ok(t)
+    }
+
+    fn build_structure(&mut self) {
+        let mut jac = Vec::new();
+        for blk in &mut self.blocks {
+            let ni = blk.vars.len();
+            blk.jac_pos.clear();
+            for &r in &blk.rows {
+                for m in 0..ni {
+                    blk.jac_pos.push(jac.len());
+                    jac.push((r, blk.vars[m]));
+                }
+            }
+        }
+        for lr in &mut self.linear {
+            lr.jac_pos = lr
+                .terms
+                .iter()
+                .map(|&(v, _)| {
+                    jac.push((lr.row, v));
+                    jac.len() - 1
+                })
+                .collect();
+            if let (Some(tv), true) = (self.layout.time, lr.t_power >= 1 && lr.t_coef != 0.0) {
+                jac.push((lr.row, tv));
+                lr.t_jac_pos = Some(jac.len() - 1);
+            }
+        }
+        self.jac_structure = jac;
+        self.cache_jac = vec![0.0; self.jac_structure.len()];
+
+        let exact = match self.problem.method.hessian {
+            HessianChoice::Exact => true,
+            HessianChoice::Lbfgs => false,
+            HessianChoice::Auto => {
+                self.formulation != Formulation::StateElimination
+                    && self.blocks.iter().all(|b| b.vars.len() <= 48)
+            }
+        };
+        if !exact {
+            self.hess_structure = None;
+            return;
+        }
+        let mut map: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut hess = Vec::new();
+        let mut index = |i: usize, j: usize, hess: &mut Vec<(usize, usize)>| -> usize {
+            let key = if i >= j { (i, j) } else { (j, i) };
+            *map.entry(key).or_insert_with(|| {
+                hess.push(key);
+                hess.len() - 1
+            })
+        };
+        for blk in &mut self.blocks {
+            let ni = blk.vars.len();
+            blk.hess_pos.clear();
+            for i in 0..ni {
+                for j in 0..=i {
+                    blk.hess_pos
+                        .push(index(blk.vars[i], blk.vars[j], &mut hess));
+                }
+            }
+        }
+        if let Some(tv) = self.layout.time {
+            for lr in &mut self.linear {
+                if lr.t_power == 2 && lr.t_coef != 0.0 {
+                    lr.t_hess_pos = Some(index(tv, tv, &mut hess));
+                }
+            }
+        }
+        self.hess_structure = Some(hess);
+    }
+
+    pub fn variables(&self) -> usize {
+        self.n_vars
+    }
+    pub fn constraint_count(&self) -> usize {
+        self.n_cons
+    }
+    pub fn has_exact_hessian(&self) -> bool {
+        self.hess_structure.is_some()
+    }
+
+    /// The final time of a solution vector.
+    pub fn final_time(&self, x: &[f64]) -> f64 {
+        self.layout.time.map_or(t_value(&self.problem), |i| x[i])
+    }
+
+    fn gather(vars: &[usize], x: &[f64], local: &mut Vec<f64>) {
+        local.clear();
+        local.extend(vars.iter().map(|&v| x[v]));
+    }
+
+    fn linear_value(&self, lr: &LinearRow, x: &[f64]) -> f64 {
+        let t = self.final_time(x);
+        let mut v: f64 = lr.terms.iter().map(|&(i, c)| c * x[i]).sum();
+        if lr.t_power >= 1 && self.layout.time.is_some() {
+            v += lr.t_coef * t.powi(lr.t_power);
+        }
+        v
+    }
+
+    fn check_finite(values: &[f64], what: &str) -> Result<(), EvalError> {
+        if values.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(EvalError(format!(
+                "{what} is not finite (the dynamics failed at this iterate)"
+            )))
+        }
+    }
+
+    /// Values of f and g (f64 only).
+    fn eval_values(&mut self, x: &[f64], g: Option<&mut [f64]>) -> Result<f64, EvalError> {
+        let mut f = self.objective_constant
+            + self
+                .objective_linear
+                .iter()
+                .map(|&(i, c)| c * x[i])
+                .sum::<f64>();
+        let mut g = g;
+        for bi in 0..self.blocks.len() {
+            let blk = &self.blocks[bi];
+            Self::gather(&blk.vars, x, &mut self.local_x);
+            self.local_y.resize(blk.f.outputs(), 0.0);
+            blk.f.eval(&self.local_x, &mut self.local_y, &mut self.s0);
+            if let Some(g) = g.as_deref_mut() {
+                for (r, &row) in blk.rows.iter().enumerate() {
+                    g[row] = self.local_y[r];
+                }
+            }
+            if blk.has_objective {
+                f += self.local_y[blk.rows.len()];
+            }
+        }
+        if let Some(g) = g {
+            for lr in &self.linear {
+                g[lr.row] = self.linear_value(lr, x);
+            }
+            Self::check_finite(g, "a constraint")?;
+        }
+        Self::check_finite(&[f], "the objective")?;
+        Ok(f)
+    }
+
+    /// Values, objective gradient and Jacobian at x, cached.
+    fn ensure_first_order(&mut self, x: &[f64]) -> Result<(), EvalError> {
+        if self.cache_valid && self.cache_x == x {
+            return Ok(());
+        }
+        self.cache_valid = false;
+        self.cache_grad.iter_mut().for_each(|v| *v = 0.0);
+        let mut f = self.objective_constant;
+        for &(i, c) in &self.objective_linear {
+            f += c * x[i];
+            self.cache_grad[i] += c;
+        }
+        for bi in 0..self.blocks.len() {
+            let blk = &self.blocks[bi];
+            let (ni, no) = (blk.vars.len(), blk.f.outputs());
+            Self::gather(&blk.vars, x, &mut self.local_x);
+            self.local_y.resize(no, 0.0);
+            self.local_jac.resize(no * ni, 0.0);
+            jacobian(
+                &blk.f,
+                &self.local_x,
+                &mut self.local_y,
+                &mut self.local_jac,
+                &mut self.s1,
+                &mut self.ad,
+            );
+            for (r, &row) in blk.rows.iter().enumerate() {
+                self.cache_g[row] = self.local_y[r];
+                for m in 0..ni {
+                    self.cache_jac[blk.jac_pos[r * ni + m]] = self.local_jac[r * ni + m];
+                }
+            }
+            if blk.has_objective {
+                let r = blk.rows.len();
+                f += self.local_y[r];
+                for m in 0..ni {
+                    self.cache_grad[blk.vars[m]] += self.local_jac[r * ni + m];
+                }
+            }
+        }
+        let t = self.final_time(x);
+        for li in 0..self.linear.len() {
+            let lr = &self.linear[li];
+            self.cache_g[lr.row] = self.linear_value(lr, x);
+            for (k, &(_, c)) in lr.terms.iter().enumerate() {
+                self.cache_jac[lr.jac_pos[k]] = c;
+            }
+            if let Some(pos) = lr.t_jac_pos {
+                self.cache_jac[pos] = lr.t_coef * lr.t_power as f64 * t.powi(lr.t_power - 1);
+            }
+        }
+        Self::check_finite(&self.cache_jac, "the constraint Jacobian")?;
+        Self::check_finite(&self.cache_grad, "the objective gradient")?;
+        Self::check_finite(&self.cache_g, "a constraint")?;
+        self.cache_f = f;
+        self.cache_x.clear();
+        self.cache_x.extend_from_slice(x);
+        self.cache_valid = true;
+        Ok(())
+    }
+
+    /// Objective value split by term, for the result file: (name, weight, value).
+    pub fn objective_terms(&mut self, x: &[f64]) -> Vec<(String, f64, f64)> {
+        let p = Arc::clone(&self.problem);
+        let mut out = Vec::new();
+        for (k, (w, term)) in p.terms.iter().enumerate() {
+            let value = match term {
+                Term::Time => self.final_time(x),
+                _ => {
+                    // Evaluate the objective with only this term weighted 1.
+                    let mut single = (*p).clone();
+                    single.terms = p
+                        .terms
+                        .iter()
+                        .enumerate()
+                        .map(|(i, (_, t))| (if i == k { 1.0 } else { 0.0 }, t.clone()))
+                        .collect();
+                    let single = Arc::new(single);
+                    let mut f = 0.0;
+                    for blk in &self.blocks {
+                        if !blk.has_objective {
+                            continue;
+                        }
+                        let mut bf = blk.f.clone();
+                        match &mut bf {
+                            BlockFn::Point(b) => b.problem = Arc::clone(&single),
+                            BlockFn::Shooting(b) => b.problem = Arc::clone(&single),
+                            BlockFn::Target(_) => {}
+                        }
+                        Self::gather(&blk.vars, x, &mut self.local_x);
+                        self.local_y.resize(bf.outputs(), 0.0);
+                        bf.eval(&self.local_x, &mut self.local_y, &mut self.s0);
+                        f += self.local_y[blk.rows.len()];
+                    }
+                    f
+                }
+            };
+            out.push((term.name().to_string(), *w, value));
+        }
+        out
+    }
+
+    /// The torques of direct collocation / shooting variables, and the discretization
+    /// kind, for trajectory reconstruction.
+    pub fn tau_variables<'a>(&self, x: &'a [f64]) -> &'a [f64] {
+        &x[self.layout.tau_offset..self.layout.tau_offset + self.layout.tau_count]
+    }
+
+    pub fn discretization_kind(&self) -> Option<DiscretizationKind> {
+        self.discretization.as_ref().map(|d| d.kind)
+    }
+
+    pub fn shooting_block(&self) -> Option<&ShootingBlock> {
+        self.blocks.iter().find_map(|b| match &b.f {
+            BlockFn::Shooting(s) => Some(s),
+            _ => None,
+        })
+    }
+
+    /// Replaces the initial guess (e.g. from a previous result); length = variables().
+    pub fn set_initial_point(&mut self, x: &[f64]) {
+        for (i, v) in x.iter().enumerate().take(self.n_vars) {
+            self.x0[i] = v.clamp(self.x_lower[i], self.x_upper[i]);
+        }
+    }
+
+    pub fn initial_guess(&self) -> &[f64] {
+        &self.x0
+    }
+}
+
+/// Adds the condition `form = value + t_coef T` (T the final time): a bound when the form
+/// is one variable and the right side is constant, else a linear row.
+#[allow(clippy::too_many_arguments)]
+fn equate(
+    b: &mut Builder,
+    x_lower: &mut [f64],
+    x_upper: &mut [f64],
+    form: Vec<(usize, f64)>,
+    t_coef: f64,
+    value: f64,
+    time_var: Option<usize>,
+    fixed_t: f64,
+) {
+    let constant_rhs = t_coef == 0.0 || time_var.is_none();
+    let rhs = value
+        + if time_var.is_none() {
+            t_coef * fixed_t
+        } else {
+            0.0
+        };
+    if constant_rhs {
+        if let [(v, c)] = form.as_slice() {
+            if *c == 1.0 {
+                x_lower[*v] = rhs;
+                x_upper[*v] = rhs;
+                return;
+            }
+        }
+        b.linear_row(form, 0.0, 0, rhs, rhs);
+    } else {
+        b.linear_row(form, -t_coef, 1, value, value);
+    }
+}
+
+/// The default initial guess: q interpolated linearly from q0 to the final posture (q0
+/// where no final posture is given), as q(s) and dq/ds.
+pub fn guess_profile(p: &Problem) -> impl Fn(f64, &mut [f64], &mut [f64]) + '_ {
+    let qf = p.q_final.clone().unwrap_or_else(|| p.q0.clone());
+    move |s: f64, q: &mut [f64], dq: &mut [f64]| {
+        for j in 0..q.len() {
+            q[j] = p.q0[j] + s * (qf[j] - p.q0[j]);
+            dq[j] = qf[j] - p.q0[j];
+        }
+    }
+}
+
+impl Nlp for Transcription {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            variables: self.n_vars,
+            constraints: self.n_cons,
+            jacobian_nonzeros: self.jac_structure.len(),
+            hessian_nonzeros: self.hess_structure.as_ref().map_or(0, |h| h.len()),
+        }
+    }
+
+    fn bounds(
+        &self,
+        x_lower: &mut [f64],
+        x_upper: &mut [f64],
+        g_lower: &mut [f64],
+        g_upper: &mut [f64],
+    ) {
+        x_lower.copy_from_slice(&self.x_lower);
+        x_upper.copy_from_slice(&self.x_upper);
+        g_lower.copy_from_slice(&self.g_lower);
+        g_upper.copy_from_slice(&self.g_upper);
+    }
+
+    fn initial_point(&self, x: &mut [f64]) {
+        x.copy_from_slice(&self.x0);
+    }
+
+    fn jacobian_structure(&self) -> &[(usize, usize)] {
+        &self.jac_structure
+    }
+
+    fn hessian_structure(&self) -> Option<&[(usize, usize)]> {
+        self.hess_structure.as_deref()
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        if self.cache_valid && self.cache_x == x {
+            return Ok(self.cache_f);
+        }
+        self.eval_values(x, None)
+    }
+
+    fn gradient(&mut self, x: &[f64], gradient: &mut [f64]) -> Result<(), EvalError> {
+        self.ensure_first_order(x)?;
+        gradient.copy_from_slice(&self.cache_grad);
+        Ok(())
+    }
+
+    fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        if self.cache_valid && self.cache_x == x {
+            g.copy_from_slice(&self.cache_g);
+            return Ok(());
+        }
+        self.eval_values(x, Some(g)).map(|_| ())
+    }
+
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError> {
+        self.ensure_first_order(x)?;
+        values.copy_from_slice(&self.cache_jac);
+        Ok(())
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        objective_factor: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        values.iter_mut().for_each(|v| *v = 0.0);
+        for bi in 0..self.blocks.len() {
+            let blk = &self.blocks[bi];
+            let ni = blk.vars.len();
+            Self::gather(&blk.vars, x, &mut self.local_x);
+            self.local_w.clear();
+            self.local_w.extend(blk.rows.iter().map(|&r| lambda[r]));
+            if blk.has_objective {
+                self.local_w.push(objective_factor);
+            }
+            self.local_h.clear();
+            self.local_h.resize(ni * (ni + 1) / 2, 0.0);
+            weighted_hessian(
+                &blk.f,
+                &self.local_x,
+                &self.local_w,
+                &mut self.local_h,
+                &mut self.s2,
+                &mut self.ad,
+            );
+            for (k, &pos) in blk.hess_pos.iter().enumerate() {
+                values[pos] += self.local_h[k];
+            }
+        }
+        for lr in &self.linear {
+            if let Some(pos) = lr.t_hess_pos {
+                values[pos] += lambda[lr.row] * lr.t_coef * 2.0;
+            }
+        }
+        Self::check_finite(values, "the Hessian")
+    }
+}

@@ -1,0 +1,719 @@
+//! [`NlpSolver`] backend on pounce (a pure-Rust port of IPOPT).
+//!
+//! pounce drives a `'static` TNLP behind `Rc<RefCell<..>>`, while
+//! [`NlpSolver::solve`] only borrows the NLP and the observer. The adapter
+//! reaches those borrows through lifetime-erased pointers in a slot that
+//! `solve` clears before it returns, also on unwind (the crate's only
+//! `unsafe`); everything else the adapter needs is copied up front.
+
+use crate::nlp::{EvalError, Nlp};
+use crate::solver::{
+    max_violation, HessianMode, IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions,
+    WarmStart,
+};
+use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
+use pounce_rs::{
+    ApplicationReturnStatus, BoundsInfo, IndexStyle, IpoptApplication, IpoptCq, IpoptData,
+    IterStats, NlpInfo, Solution as TnlpSolution, SparsityRequest, StartingPoint, TNLP,
+};
+use std::cell::{Cell, RefCell};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr::NonNull;
+use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// IPOPT's "infinite bound" sentinel; pounce treats anything beyond 1e19 as absent.
+const BOUND_INF: f64 = 2e19;
+
+/// The interior-point solver from the `pounce-rs` crate.
+///
+/// Options set on every solve (beyond those mapped from [`SolverOptions`]):
+/// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control),
+/// `nlp_scaling_method=gradient-based`, `honor_original_bounds=yes` (the
+/// returned point is inside the declared box, so downstream code may evaluate
+/// it safely), `print_level=0`, and pounce's automatic re-solves
+/// (`mu_strategy_fallback`, `dual_divergence_retry`, `solve_quality_audit`)
+/// switched off so one call is one run: the observer sees a single monotone
+/// iteration sequence and the result is reproducible.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PounceSolver;
+
+impl NlpSolver for PounceSolver {
+    fn name(&self) -> &'static str {
+        "pounce"
+    }
+
+    fn solve(
+        &self,
+        nlp: &mut dyn Nlp,
+        options: &SolverOptions,
+        observer: &mut dyn FnMut(&IterationInfo),
+    ) -> Solution {
+        let problem = match Problem::read(nlp, options) {
+            Ok(p) => p,
+            Err(status) => {
+                return match Problem::fallback(nlp) {
+                    Some(problem) => problem.unsolved(nlp, status),
+                    None => oversized(),
+                };
+            }
+        };
+        if problem.n == 0 {
+            // Nothing to optimise (pounce refuses it): judge the constant rows.
+            let mut solution = problem.unsolved(nlp, SolveStatus::Solved);
+            if solution.constraint_violation > options.constraint_tolerance {
+                solution.status = SolveStatus::LocallyInfeasible;
+            }
+            return solution;
+        }
+        let mut app = IpoptApplication::new();
+        if configure(&mut app, options, &problem).is_err() {
+            return problem.unsolved(nlp, SolveStatus::Failed);
+        }
+
+        let slot = Rc::new(Cell::new(Some(Borrows::new(nlp, observer))));
+        let revoke = Revoke(Rc::clone(&slot));
+        let adapter = Rc::new(RefCell::new(Adapter::new(&problem, options, slot)));
+        let tnlp: Rc<RefCell<dyn TNLP>> = Rc::clone(&adapter) as Rc<RefCell<dyn TNLP>>;
+
+        let started = Instant::now();
+        let outcome = catch_unwind(AssertUnwindSafe(|| app.optimize_tnlp(tnlp)));
+        let solve_seconds = started.elapsed().as_secs_f64();
+
+        let iterations = app.statistics().iteration_count;
+        drop(app);
+        // From here on the adapter can no longer reach `nlp` or `observer`.
+        drop(revoke);
+
+        let record = match adapter.try_borrow_mut() {
+            Ok(mut a) => std::mem::take(&mut a.record),
+            Err(_) => Record::default(),
+        };
+        let (status, restoration_failed) = match outcome {
+            Ok(status) => (
+                map_status(status, record.eval_errors > 0),
+                status == ApplicationReturnStatus::RestorationFailed,
+            ),
+            Err(_) => (SolveStatus::Failed, false),
+        };
+        let iterations = usize::try_from(iterations)
+            .ok()
+            .filter(|&i| i > 0)
+            .unwrap_or(record.last_iteration);
+        // After a panic (in pounce or in the NLP) the NLP is not trusted again.
+        let nlp = if outcome.is_ok() { Some(nlp) } else { None };
+        let mut solution = problem.finish(nlp, status, record, iterations, solve_seconds);
+        // pounce ends an infeasible problem in `RestorationFailed` more often
+        // than in `InfeasibleProblemDetected`: the feasibility phase could not
+        // reduce the violation any further. Stuck at a point that is not even
+        // acceptably feasible, that is the "locally infeasible" situation (and
+        // its hint is the right advice); near-feasible it stays `Failed`.
+        let acceptable_violation = options
+            .acceptable_tolerance
+            .max(options.constraint_tolerance);
+        if restoration_failed
+            && solution.status == SolveStatus::Failed
+            && solution.constraint_violation > acceptable_violation
+        {
+            solution.status = SolveStatus::LocallyInfeasible;
+        }
+        solution
+    }
+}
+
+/// Maps pounce's verdict onto ours. Evaluation failures are reported to
+/// pounce as NaN, which it backtracks from; only when it gives up on them
+/// (`InvalidNumberDetected`, or a breakdown after failed evaluations) is the
+/// status [`SolveStatus::EvaluationError`].
+fn map_status(status: ApplicationReturnStatus, had_eval_errors: bool) -> SolveStatus {
+    use ApplicationReturnStatus as A;
+    match status {
+        A::SolveSucceeded => SolveStatus::Solved,
+        A::SolvedToAcceptableLevel => SolveStatus::SolvedToAcceptableLevel,
+        A::MaximumIterationsExceeded => SolveStatus::MaxIterations,
+        A::MaximumCpuTimeExceeded | A::MaximumWallTimeExceeded => SolveStatus::MaxTime,
+        A::InfeasibleProblemDetected => SolveStatus::LocallyInfeasible,
+        A::UserRequestedStop => SolveStatus::UserStop,
+        A::DivergingIterates => SolveStatus::DivergingIterates,
+        A::InvalidNumberDetected => SolveStatus::EvaluationError,
+        A::SearchDirectionBecomesTooSmall
+        | A::RestorationFailed
+        | A::ErrorInStepComputation
+        | A::InternalError
+        | A::UnrecoverableException
+        | A::NonIpoptExceptionThrown
+            if had_eval_errors =>
+        {
+            SolveStatus::EvaluationError
+        }
+        // FeasiblePointFound only ends square / feasibility-only runs, which
+        // says nothing about optimality of a real objective.
+        _ => SolveStatus::Failed,
+    }
+}
+
+/// The result for a problem too large to even read.
+fn oversized() -> Solution {
+    Solution {
+        status: SolveStatus::Failed,
+        x: Vec::new(),
+        constraint_multipliers: Vec::new(),
+        bound_multipliers_lower: Vec::new(),
+        bound_multipliers_upper: Vec::new(),
+        objective: f64::NAN,
+        iterations: 0,
+        constraint_violation: f64::INFINITY,
+        solve_seconds: 0.0,
+    }
+}
+
+/// Option values rejected by pounce's registry.
+struct InvalidOption;
+
+fn configure(
+    app: &mut IpoptApplication,
+    options: &SolverOptions,
+    problem: &Problem,
+) -> Result<(), InvalidOption> {
+    let o = app.options_mut();
+    let mut s = |k: &str, v: &str| o.set_string_value(k, v, true, true).map(drop);
+    s("mu_strategy", "adaptive").map_err(|_| InvalidOption)?;
+    s("nlp_scaling_method", "gradient-based").map_err(|_| InvalidOption)?;
+    s("honor_original_bounds", "yes").map_err(|_| InvalidOption)?;
+    s("mu_strategy_fallback", "no").map_err(|_| InvalidOption)?;
+    s("dual_divergence_retry", "no").map_err(|_| InvalidOption)?;
+    s("solve_quality_audit", "no").map_err(|_| InvalidOption)?;
+    s("sb", "yes").map_err(|_| InvalidOption)?;
+    let hessian = if problem.exact_hessian {
+        "exact"
+    } else {
+        "limited-memory"
+    };
+    s("hessian_approximation", hessian).map_err(|_| InvalidOption)?;
+    if problem.warm_start.is_some() {
+        s("warm_start_init_point", "yes").map_err(|_| InvalidOption)?;
+    }
+
+    let o = app.options_mut();
+    o.set_integer_value("print_level", 0, true, true)
+        .map_err(|_| InvalidOption)?;
+    let max_iter = i32::try_from(options.max_iterations).unwrap_or(i32::MAX);
+    o.set_integer_value("max_iter", max_iter, true, true)
+        .map_err(|_| InvalidOption)?;
+    let mut n = |k: &str, v: f64| {
+        o.set_numeric_value(k, v, true, true)
+            .map(drop)
+            .map_err(|_| InvalidOption)
+    };
+    n("tol", options.tolerance)?;
+    n("acceptable_tol", options.acceptable_tolerance)?;
+    n("constr_viol_tol", options.constraint_tolerance)?;
+    // IPOPT's default acceptable violation is 1e-2, far too loose for
+    // dynamics defects; an "acceptable" answer must still be consistent.
+    n(
+        "acceptable_constr_viol_tol",
+        options
+            .acceptable_tolerance
+            .max(options.constraint_tolerance),
+    )?;
+    if let Some(seconds) = options.max_seconds {
+        // pounce requires a positive limit; a non-positive (or NaN) budget
+        // means "no time at all", so it stops at the first check.
+        let seconds = if seconds > 0.0 {
+            seconds.min(1e20)
+        } else {
+            f64::MIN_POSITIVE
+        };
+        n("max_wall_time", seconds)?;
+    }
+    Ok(())
+}
+
+/// Everything about the problem that does not change during the solve,
+/// copied out of the [`Nlp`] so the adapter needs no borrow for it.
+struct Problem {
+    n: usize,
+    m: usize,
+    x_l: Vec<f64>,
+    x_u: Vec<f64>,
+    g_l: Vec<f64>,
+    g_u: Vec<f64>,
+    x0: Vec<f64>,
+    jac_rows: Vec<i32>,
+    jac_cols: Vec<i32>,
+    hess_rows: Vec<i32>,
+    hess_cols: Vec<i32>,
+    exact_hessian: bool,
+    warm_start: Option<WarmStart>,
+}
+
+impl Problem {
+    /// Reads and validates the problem; an `Err` is the status to report
+    /// without running the solver.
+    fn read(nlp: &dyn Nlp, options: &SolverOptions) -> Result<Self, SolveStatus> {
+        let dims = nlp.dims();
+        let (n, m) = (dims.variables, dims.constraints);
+        let to_i32 = |v: usize| i32::try_from(v).map_err(|_| SolveStatus::Failed);
+        let mut p = Problem::fallback(nlp).ok_or(SolveStatus::Failed)?;
+
+        if [&p.x_l, &p.x_u, &p.g_l, &p.g_u]
+            .iter()
+            .any(|b| b.iter().any(|v| v.is_nan()))
+            || p.x0.iter().any(|v| !v.is_finite())
+        {
+            return Err(SolveStatus::Failed);
+        }
+        let crossed = |lo: &[f64], up: &[f64]| lo.iter().zip(up).any(|(l, u)| l > u);
+        if crossed(&p.x_l, &p.x_u) || crossed(&p.g_l, &p.g_u) {
+            return Err(SolveStatus::LocallyInfeasible);
+        }
+
+        let jac = nlp.jacobian_structure();
+        if jac.len() != dims.jacobian_nonzeros || jac.iter().any(|&(r, c)| r >= m || c >= n) {
+            return Err(SolveStatus::Failed);
+        }
+        to_i32(jac.len())?;
+        p.jac_rows = jac.iter().map(|&(r, _)| r as i32).collect();
+        p.jac_cols = jac.iter().map(|&(_, c)| c as i32).collect();
+
+        let hess = match (options.hessian, nlp.hessian_structure()) {
+            (HessianMode::Exact, Some(h)) => Some(h),
+            _ => None,
+        };
+        if let Some(h) = hess {
+            if h.len() != dims.hessian_nonzeros || h.iter().any(|&(r, c)| r >= n || c >= n) {
+                return Err(SolveStatus::Failed);
+            }
+            to_i32(h.len())?;
+            // An upper-triangle entry is the same number as its mirror.
+            p.hess_rows = h.iter().map(|&(r, c)| r.max(c) as i32).collect();
+            p.hess_cols = h.iter().map(|&(r, c)| r.min(c) as i32).collect();
+            p.exact_hessian = true;
+        }
+
+        p.warm_start = options
+            .warm_start
+            .as_ref()
+            .filter(|w| {
+                w.constraint_multipliers.len() == m
+                    && w.bound_multipliers_lower.len() == n
+                    && w.bound_multipliers_upper.len() == n
+                    && [
+                        &w.constraint_multipliers,
+                        &w.bound_multipliers_lower,
+                        &w.bound_multipliers_upper,
+                    ]
+                    .iter()
+                    .all(|v| v.iter().all(|x| x.is_finite()))
+            })
+            .cloned();
+        Ok(p)
+    }
+
+    /// Bounds and initial point only; enough to report an unsolved problem.
+    /// `None` when the sizes exceed what pounce can index (i32), so absurd
+    /// dimensions are never allocated.
+    fn fallback(nlp: &dyn Nlp) -> Option<Self> {
+        let dims = nlp.dims();
+        let (n, m) = (dims.variables, dims.constraints);
+        if i32::try_from(n).is_err() || i32::try_from(m).is_err() {
+            return None;
+        }
+        let mut p = Problem {
+            n,
+            m,
+            x_l: vec![f64::NEG_INFINITY; n],
+            x_u: vec![f64::INFINITY; n],
+            g_l: vec![f64::NEG_INFINITY; m],
+            g_u: vec![f64::INFINITY; m],
+            x0: vec![0.0; n],
+            jac_rows: Vec::new(),
+            jac_cols: Vec::new(),
+            hess_rows: Vec::new(),
+            hess_cols: Vec::new(),
+            exact_hessian: false,
+            warm_start: None,
+        };
+        nlp.bounds(&mut p.x_l, &mut p.x_u, &mut p.g_l, &mut p.g_u);
+        nlp.initial_point(&mut p.x0);
+        Some(p)
+    }
+
+    /// The result for a problem the solver never ran on.
+    fn unsolved(&self, nlp: &mut dyn Nlp, status: SolveStatus) -> Solution {
+        self.finish(Some(nlp), status, Record::default(), 0, 0.0)
+    }
+
+    /// Assembles the result from the best iterate pounce reported, and
+    /// measures objective and violation there ourselves (when `nlp` is given).
+    fn finish(
+        &self,
+        nlp: Option<&mut dyn Nlp>,
+        status: SolveStatus,
+        record: Record,
+        iterations: usize,
+        solve_seconds: f64,
+    ) -> Solution {
+        let (n, m) = (self.n, self.m);
+        let fit = |v: Vec<f64>, len: usize| if v.len() == len { v } else { vec![0.0; len] };
+        let (x, lambda, z_l, z_u, reported_obj) = match record.last {
+            Some(it) if it.x.len() == n => (
+                it.x,
+                fit(it.lambda, m),
+                fit(it.z_l, n),
+                fit(it.z_u, n),
+                it.objective,
+            ),
+            _ => (
+                self.x0.clone(),
+                vec![0.0; m],
+                vec![0.0; n],
+                vec![0.0; n],
+                f64::NAN,
+            ),
+        };
+        let (objective, constraint_violation) = match nlp {
+            Some(nlp) => {
+                let mut g = vec![0.0; m];
+                let violation = match nlp.constraints(&x, &mut g) {
+                    Ok(()) => max_violation(&x, &self.x_l, &self.x_u, &g, &self.g_l, &self.g_u),
+                    Err(_) => f64::INFINITY,
+                };
+                (nlp.objective(&x).unwrap_or(reported_obj), violation)
+            }
+            None => (reported_obj, f64::INFINITY),
+        };
+        Solution {
+            status,
+            x,
+            constraint_multipliers: lambda,
+            bound_multipliers_lower: z_l,
+            bound_multipliers_upper: z_u,
+            objective,
+            iterations,
+            constraint_violation,
+            solve_seconds,
+        }
+    }
+}
+
+/// Lifetime-erased pointers to the caller's borrows of the NLP and observer.
+#[derive(Clone, Copy)]
+struct Borrows {
+    nlp: NonNull<dyn Nlp>,
+    observer: NonNull<dyn FnMut(&IterationInfo)>,
+}
+
+impl Borrows {
+    fn new<'a>(
+        nlp: &'a mut (dyn Nlp + 'a),
+        observer: &'a mut (dyn FnMut(&IterationInfo) + 'a),
+    ) -> Self {
+        let nlp: NonNull<dyn Nlp + 'a> = NonNull::from(nlp);
+        let observer: NonNull<dyn FnMut(&IterationInfo) + 'a> = NonNull::from(observer);
+        // SAFETY: only the trait-object lifetime bound changes; layout is
+        // identical. The pointers are dereferenced solely while `solve` holds
+        // the `'a` borrows; see `Adapter::nlp` for the full argument.
+        unsafe {
+            Self {
+                nlp: std::mem::transmute::<NonNull<dyn Nlp + 'a>, NonNull<dyn Nlp>>(nlp),
+                observer: std::mem::transmute::<
+                    NonNull<dyn FnMut(&IterationInfo) + 'a>,
+                    NonNull<dyn FnMut(&IterationInfo)>,
+                >(observer),
+            }
+        }
+    }
+}
+
+/// Clears the borrow slot when dropped, also on unwind, so no pointer in it
+/// outlives `solve`.
+struct Revoke(Rc<Cell<Option<Borrows>>>);
+
+impl Drop for Revoke {
+    fn drop(&mut self) {
+        self.0.set(None);
+    }
+}
+
+/// A point reported by pounce, with its multipliers.
+#[derive(Default)]
+struct Iterate {
+    x: Vec<f64>,
+    lambda: Vec<f64>,
+    z_l: Vec<f64>,
+    z_u: Vec<f64>,
+    objective: f64,
+}
+
+/// What the adapter observed during the solve.
+#[derive(Default)]
+struct Record {
+    /// The final iterate from `finalize_solution`, else the last live one.
+    last: Option<Iterate>,
+    last_iteration: usize,
+    eval_errors: usize,
+}
+
+/// The TNLP pounce calls back into.
+struct Adapter {
+    n: usize,
+    m: usize,
+    x_l: Vec<f64>,
+    x_u: Vec<f64>,
+    g_l: Vec<f64>,
+    g_u: Vec<f64>,
+    x0: Vec<f64>,
+    jac_rows: Vec<i32>,
+    jac_cols: Vec<i32>,
+    hess_rows: Vec<i32>,
+    hess_cols: Vec<i32>,
+    exact_hessian: bool,
+    warm_start: Option<WarmStart>,
+    stop: Option<Arc<AtomicBool>>,
+    slot: Rc<Cell<Option<Borrows>>>,
+    record: Record,
+}
+
+impl Adapter {
+    fn new(p: &Problem, options: &SolverOptions, slot: Rc<Cell<Option<Borrows>>>) -> Self {
+        let sentinel = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .map(|&b| {
+                    if b.is_infinite() {
+                        b.signum() * BOUND_INF
+                    } else {
+                        b
+                    }
+                })
+                .collect()
+        };
+        Adapter {
+            n: p.n,
+            m: p.m,
+            x_l: sentinel(&p.x_l),
+            x_u: sentinel(&p.x_u),
+            g_l: sentinel(&p.g_l),
+            g_u: sentinel(&p.g_u),
+            x0: p.x0.clone(),
+            jac_rows: p.jac_rows.clone(),
+            jac_cols: p.jac_cols.clone(),
+            hess_rows: p.hess_rows.clone(),
+            hess_cols: p.hess_cols.clone(),
+            exact_hessian: p.exact_hessian,
+            warm_start: p.warm_start.clone(),
+            stop: options.stop.clone(),
+            slot,
+            record: Record::default(),
+        }
+    }
+
+    /// The caller's NLP, or `None` once `solve` has returned.
+    fn nlp(&mut self) -> Option<&mut dyn Nlp> {
+        let borrows = self.slot.get()?;
+        // SAFETY: `borrows.nlp` comes from the `&mut dyn Nlp` that `solve`
+        // holds for its whole body, during which `solve` itself does not touch
+        // the NLP. The slot is cleared (by `Revoke`, also on unwind) before
+        // that borrow ends, so a live pointer is always valid. pounce calls
+        // the TNLP synchronously on this thread (the `Rc<RefCell<..>>` is
+        // `!Send`) and through `RefCell::borrow_mut`, so calls never overlap;
+        // the returned reference is tied to `&mut self` and dies with the call.
+        Some(unsafe { &mut *borrows.nlp.as_ptr() })
+    }
+
+    /// The caller's observer, under the same rules as [`Adapter::nlp`].
+    fn observer(&mut self) -> Option<&mut dyn FnMut(&IterationInfo)> {
+        let borrows = self.slot.get()?;
+        // SAFETY: as in `Adapter::nlp`; the observer borrow is disjoint from
+        // the NLP borrow, and only one of the two is dereferenced per callback.
+        Some(unsafe { &mut *borrows.observer.as_ptr() })
+    }
+
+    /// Runs one evaluation, turning `Err` (and a revoked slot) into `false`,
+    /// which pounce treats as IPOPT's evaluation error and backtracks from.
+    fn eval(&mut self, f: impl FnOnce(&mut dyn Nlp) -> Result<(), EvalError>) -> bool {
+        let ok = match self.nlp() {
+            Some(nlp) => f(nlp).is_ok(),
+            None => false,
+        };
+        if !ok {
+            self.record.eval_errors += 1;
+        }
+        ok
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+}
+
+fn fill_structure(irow: &mut [i32], jcol: &mut [i32], rows: &[i32], cols: &[i32]) -> bool {
+    if irow.len() != rows.len() || jcol.len() != cols.len() {
+        return false;
+    }
+    irow.copy_from_slice(rows);
+    jcol.copy_from_slice(cols);
+    true
+}
+
+impl TNLP for Adapter {
+    fn get_nlp_info(&mut self) -> Option<NlpInfo> {
+        // Sizes were checked to fit in i32 by `Problem::read`.
+        Some(NlpInfo {
+            n: i32::try_from(self.n).ok()?,
+            m: i32::try_from(self.m).ok()?,
+            nnz_jac_g: i32::try_from(self.jac_rows.len()).ok()?,
+            nnz_h_lag: i32::try_from(self.hess_rows.len()).ok()?,
+            index_style: IndexStyle::C,
+        })
+    }
+
+    fn get_bounds_info(&mut self, b: BoundsInfo<'_>) -> bool {
+        if b.x_l.len() != self.n
+            || b.x_u.len() != self.n
+            || b.g_l.len() != self.m
+            || b.g_u.len() != self.m
+        {
+            return false;
+        }
+        b.x_l.copy_from_slice(&self.x_l);
+        b.x_u.copy_from_slice(&self.x_u);
+        b.g_l.copy_from_slice(&self.g_l);
+        b.g_u.copy_from_slice(&self.g_u);
+        true
+    }
+
+    fn get_starting_point(&mut self, sp: StartingPoint<'_>) -> bool {
+        if sp.x.len() != self.n {
+            return false;
+        }
+        sp.x.copy_from_slice(&self.x0);
+        if sp.init_z || sp.init_lambda {
+            let Some(w) = self.warm_start.as_ref() else {
+                return false;
+            };
+            if sp.init_z {
+                if sp.z_l.len() != self.n || sp.z_u.len() != self.n {
+                    return false;
+                }
+                sp.z_l.copy_from_slice(&w.bound_multipliers_lower);
+                sp.z_u.copy_from_slice(&w.bound_multipliers_upper);
+            }
+            if sp.init_lambda {
+                if sp.lambda.len() != self.m {
+                    return false;
+                }
+                sp.lambda.copy_from_slice(&w.constraint_multipliers);
+            }
+        }
+        true
+    }
+
+    fn eval_f(&mut self, x: &[f64], _new_x: bool) -> Option<f64> {
+        let mut value = None;
+        let ok = self.eval(|nlp| {
+            value = Some(nlp.objective(x)?);
+            Ok(())
+        });
+        if ok {
+            value
+        } else {
+            None
+        }
+    }
+
+    fn eval_grad_f(&mut self, x: &[f64], _new_x: bool, grad_f: &mut [f64]) -> bool {
+        self.eval(|nlp| nlp.gradient(x, grad_f))
+    }
+
+    fn eval_g(&mut self, x: &[f64], _new_x: bool, g: &mut [f64]) -> bool {
+        self.eval(|nlp| nlp.constraints(x, g))
+    }
+
+    fn eval_jac_g(&mut self, x: Option<&[f64]>, _new_x: bool, mode: SparsityRequest<'_>) -> bool {
+        match mode {
+            SparsityRequest::Structure { irow, jcol } => {
+                fill_structure(irow, jcol, &self.jac_rows, &self.jac_cols)
+            }
+            SparsityRequest::Values { values } => match x {
+                Some(x) if values.len() == self.jac_rows.len() => {
+                    self.eval(|nlp| nlp.jacobian_values(x, values))
+                }
+                _ => false,
+            },
+        }
+    }
+
+    fn eval_h(
+        &mut self,
+        x: Option<&[f64]>,
+        _new_x: bool,
+        obj_factor: f64,
+        lambda: Option<&[f64]>,
+        _new_lambda: bool,
+        mode: SparsityRequest<'_>,
+    ) -> bool {
+        if !self.exact_hessian {
+            return false;
+        }
+        match mode {
+            SparsityRequest::Structure { irow, jcol } => {
+                fill_structure(irow, jcol, &self.hess_rows, &self.hess_cols)
+            }
+            SparsityRequest::Values { values } => match (x, lambda) {
+                (Some(x), Some(lambda)) if values.len() == self.hess_rows.len() => {
+                    self.eval(|nlp| nlp.hessian_values(x, obj_factor, lambda, values))
+                }
+                _ => false,
+            },
+        }
+    }
+
+    fn wants_current_iterate(&self) -> bool {
+        true
+    }
+
+    fn intermediate_callback(&mut self, stats: IterStats, _d: &IpoptData, _q: &IpoptCq) -> bool {
+        let iteration = usize::try_from(stats.iter).unwrap_or(0);
+        self.record.last_iteration = iteration;
+        // Absent during restoration, whose iterate is not the user's problem.
+        let live = with_current_user_iterate(|it| Iterate {
+            x: it.x.clone(),
+            lambda: it.lambda.clone(),
+            z_l: it.z_l.clone(),
+            z_u: it.z_u.clone(),
+            objective: stats.obj_value,
+        });
+        if let Some(it) = live {
+            self.record.last = Some(it);
+        }
+        let info = IterationInfo {
+            iteration,
+            objective: stats.obj_value,
+            primal_infeasibility: stats.inf_pr,
+            dual_infeasibility: stats.inf_du,
+            mu: stats.mu,
+        };
+        match self.observer() {
+            Some(observer) => observer(&info),
+            None => return false,
+        }
+        !self.stop_requested()
+    }
+
+    fn finalize_solution(&mut self, sol: TnlpSolution<'_>, _d: &IpoptData, _q: &IpoptCq) {
+        if sol.x.len() == self.n {
+            self.record.last = Some(Iterate {
+                x: sol.x.to_vec(),
+                lambda: sol.lambda.to_vec(),
+                z_l: sol.z_l.to_vec(),
+                z_u: sol.z_u.to_vec(),
+                objective: sol.obj_value,
+            });
+        }
+    }
+}
