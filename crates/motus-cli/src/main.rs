@@ -1,1 +1,752 @@
-fn main() {}
+//! `motus`: predict how a digital human (or any articulated chain) moves to do a task,
+//! by solving an optimal control problem (Wang et al. 2005).
+//!
+//! A thin shell over the libraries: arguments become a validated configuration, then
+//! the library calls, then an exit code: 0 success, 1 the solve did not succeed,
+//! 2 bad input or usage.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use motus_model::dynamics::inverse_dynamics;
+use motus_model::file::model_to_spec;
+use motus_model::{resolve_model, Data, Model};
+use motus_ocp::task::{Formulation, HessianChoice, Problem};
+use motus_ocp::{load_task, DiscretizationKind, Outcome, Transcription};
+use motus_report::result::{ObjectiveTermValue, ResultFile, Trajectory};
+use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolverOptions};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(
+    name = "motus",
+    version,
+    about = "Predict human and robot motion by optimal control (Wang et al. 2005)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve a task file and write DIR/result.json and DIR/trajectory.csv.
+    Solve {
+        task: PathBuf,
+        #[command(flatten)]
+        method: MethodArgs,
+        /// Output directory.
+        #[arg(long, short, default_value = "out")]
+        output: PathBuf,
+        /// Start from the solution in this result directory (same method and mesh).
+        #[arg(long)]
+        guess: Option<PathBuf>,
+        /// No progress lines on stderr.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Solve with every formulation x discretization pair and print the paper's table.
+    Compare {
+        task: PathBuf,
+        #[arg(long)]
+        intervals: Option<usize>,
+        #[arg(long)]
+        control_points: Option<usize>,
+        /// CSV file for the table.
+        #[arg(long, default_value = "out/compare.csv")]
+        csv: PathBuf,
+    },
+    /// Compare the exact Jacobian and Hessian with finite differences at the initial guess.
+    Check {
+        task: PathBuf,
+        #[command(flatten)]
+        method: MethodArgs,
+    },
+    /// Joint torques of a recorded motion by inverse dynamics (eq. 7).
+    InverseDynamics {
+        /// Model file or built-in model name.
+        #[arg(long)]
+        model: String,
+        /// CSV with a header: time, then q_<joint>..., qd_<joint>..., qdd_<joint>... .
+        #[arg(long)]
+        states: PathBuf,
+        /// Output CSV (time, tau_<joint>...); stdout when omitted.
+        #[arg(long)]
+        output: Option<PathBuf>,
+    },
+    /// Summary and validity report of a model file or built-in model.
+    Model { model: String },
+    /// SVG and PNG figures of a result: joint angles, velocities, torques, stick figures.
+    Plot {
+        result_dir: PathBuf,
+        /// Output directory (default: the result directory).
+        #[arg(long)]
+        output: Option<PathBuf>,
+    },
+    /// A self-contained HTML page that plays the motion in 3-D.
+    Animate {
+        result_dir: PathBuf,
+        #[arg(long)]
+        output: Option<PathBuf>,
+    },
+    /// Export a result as BVH, OpenSim .mot or CSV.
+    Export {
+        result_dir: PathBuf,
+        #[arg(long, value_parser = ["bvh", "mot", "csv"])]
+        format: String,
+        #[arg(long)]
+        output: Option<PathBuf>,
+        /// Frames per second of the BVH.
+        #[arg(long, default_value_t = 60.0)]
+        fps: f64,
+    },
+}
+
+#[derive(Args, Clone, Default)]
+struct MethodArgs {
+    #[arg(long, value_parser = ["sve", "dc", "di"])]
+    formulation: Option<String>,
+    #[arg(long, value_parser = ["cd", "hermite", "bspline", "chebyshev"])]
+    discretization: Option<String>,
+    #[arg(long)]
+    intervals: Option<usize>,
+    #[arg(long)]
+    control_points: Option<usize>,
+    #[arg(long)]
+    max_iterations: Option<usize>,
+    /// Wall-clock limit of the solve, s.
+    #[arg(long)]
+    time_limit: Option<f64>,
+    #[arg(long, value_parser = ["auto", "exact", "lbfgs"])]
+    hessian: Option<String>,
+    #[arg(long)]
+    tolerance: Option<f64>,
+}
+
+/// An error that ends the program with a given exit code.
+enum Failure {
+    /// Bad input or usage: exit code 2.
+    Input(anyhow::Error),
+    /// The solve did not succeed: exit code 1 (the message was already printed).
+    Solve,
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Input(e)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Solve) => ExitCode::from(1),
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Solve {
+            task,
+            method,
+            output,
+            guess,
+            quiet,
+        } => solve_command(&task, &method, &output, guess.as_deref(), quiet),
+        Command::Compare {
+            task,
+            intervals,
+            control_points,
+            csv,
+        } => compare_command(&task, intervals, control_points, &csv),
+        Command::Check { task, method } => check_command(&task, &method),
+        Command::InverseDynamics {
+            model,
+            states,
+            output,
+        } => Ok(inverse_dynamics_command(
+            &model,
+            &states,
+            output.as_deref(),
+        )?),
+        Command::Model { model } => Ok(model_command(&model)?),
+        Command::Plot { result_dir, output } => {
+            let result =
+                motus_report::result::read_result_dir(&result_dir).map_err(anyhow::Error::from)?;
+            let model = result
+                .build_model(&result_dir.join("result.json"))
+                .map_err(anyhow::Error::from)?;
+            let out = output.unwrap_or(result_dir);
+            let files = motus_report::plot::plot_result(&result, &model, &out)
+                .map_err(anyhow::Error::from)?;
+            for f in files {
+                println!("{}", f.display());
+            }
+            Ok(())
+        }
+        Command::Animate { result_dir, output } => {
+            let result =
+                motus_report::result::read_result_dir(&result_dir).map_err(anyhow::Error::from)?;
+            let model = result
+                .build_model(&result_dir.join("result.json"))
+                .map_err(anyhow::Error::from)?;
+            let out = output.unwrap_or_else(|| result_dir.join("animation.html"));
+            motus_report::animate::write_animation_html(&result, &model, &out)
+                .map_err(anyhow::Error::from)?;
+            println!("{}", out.display());
+            Ok(())
+        }
+        Command::Export {
+            result_dir,
+            format,
+            output,
+            fps,
+        } => {
+            let result =
+                motus_report::result::read_result_dir(&result_dir).map_err(anyhow::Error::from)?;
+            let model = result
+                .build_model(&result_dir.join("result.json"))
+                .map_err(anyhow::Error::from)?;
+            let out = output.unwrap_or_else(|| result_dir.join(format!("motion.{format}")));
+            match format.as_str() {
+                "bvh" => {
+                    if !(fps.is_finite() && fps > 0.0) {
+                        return Err(anyhow!("--fps must be positive, got {fps}").into());
+                    }
+                    motus_report::export::write_bvh(&result, &model, &out, fps)
+                        .map_err(anyhow::Error::from)?
+                }
+                "mot" => motus_report::export::write_opensim_mot(&result, &model, &out)
+                    .map_err(anyhow::Error::from)?,
+                _ => motus_report::export::write_csv(&result, &out).map_err(anyhow::Error::from)?,
+            }
+            println!("{}", out.display());
+            Ok(())
+        }
+    }
+}
+
+/// Loads a task and applies the command-line overrides.
+fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
+    let (_, mut p) = load_task(task)?;
+    if let Some(f) = &m.formulation {
+        p.method.formulation =
+            Formulation::parse(f).ok_or_else(|| anyhow!("unknown formulation `{f}`"))?;
+    }
+    if let Some(d) = &m.discretization {
+        p.method.discretization =
+            DiscretizationKind::parse(d).ok_or_else(|| anyhow!("unknown discretization `{d}`"))?;
+    }
+    if let Some(n) = m.intervals {
+        p.method.intervals = n;
+    }
+    if let Some(k) = m.control_points {
+        p.method.control_points = Some(k);
+    }
+    if let Some(k) = m.max_iterations {
+        p.method.max_iterations = k;
+    }
+    if let Some(t) = m.time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--time-limit must be a positive number of seconds, got {t}");
+        }
+        p.method.time_limit = Some(t);
+    }
+    if let Some(t) = m.tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--tolerance must be positive, got {t}");
+        }
+        p.method.tolerance = t;
+    }
+    if let Some(h) = &m.hessian {
+        p.method.hessian = match h.as_str() {
+            "exact" => HessianChoice::Exact,
+            "lbfgs" => HessianChoice::Lbfgs,
+            _ => HessianChoice::Auto,
+        };
+    }
+    Ok(p)
+}
+
+fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
+    SolverOptions {
+        tolerance: p.method.tolerance,
+        max_iterations: p.method.max_iterations,
+        max_seconds: p.method.time_limit,
+        hessian: if p.method.hessian == HessianChoice::Lbfgs {
+            HessianMode::Lbfgs
+        } else {
+            HessianMode::Exact
+        },
+        stop,
+        ..SolverOptions::default()
+    }
+}
+
+/// Solves, returning the outcome; the transcription is built first so that bad method
+/// settings are input errors.
+fn solve(
+    p: Problem,
+    stop: Option<Arc<AtomicBool>>,
+    guess: Option<&[f64]>,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> Result<(Outcome, Transcription)> {
+    let options = solver_options(&p, stop);
+    Ok(motus_ocp::solve_problem(
+        p,
+        &PounceSolver,
+        &options,
+        guess,
+        observer,
+    )?)
+}
+
+fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> ResultFile {
+    let p = &nlp.problem;
+    let status = o.solution.status;
+    let message = if status.is_success() {
+        format!("solved in {} iterations", o.solution.iterations)
+    } else {
+        format!(
+            "the solve did not succeed ({}): {}",
+            status.as_str(),
+            status.hint()
+        )
+    };
+    let discretization = if nlp.formulation == Formulation::StateElimination {
+        "grid".to_string()
+    } else {
+        p.method.discretization.as_str().to_string()
+    };
+    ResultFile {
+        status: status.as_str().to_string(),
+        message,
+        formulation: nlp.formulation.as_str().to_string(),
+        discretization: discretization.clone(),
+        intervals: p.method.intervals,
+        control_points: (discretization == "bspline").then(|| p.control_points()),
+        final_time: o.final_time,
+        objective: o.solution.objective,
+        iterations: o.solution.iterations,
+        solve_seconds: o.solution.solve_seconds,
+        variables: o.variables,
+        constraints: o.constraints,
+        jacobian_nonzeros: o.jacobian_nonzeros,
+        jacobian_dense_nonzeros: o.variables * o.constraints,
+        constraint_violation: o.solution.constraint_violation,
+        objective_terms: o
+            .objective_terms
+            .iter()
+            .map(|(name, weight, value)| ObjectiveTermValue {
+                name: name.clone(),
+                weight: *weight,
+                value: *value,
+            })
+            .collect(),
+        task: task.display().to_string(),
+        model: model_to_spec(model),
+        trajectory: Trajectory {
+            joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+            time: o.trajectory.time.clone(),
+            q: o.trajectory.q.clone(),
+            qd: o.trajectory.qd.clone(),
+            qdd: o.trajectory.qdd.clone(),
+            tau: o.trajectory.tau.clone(),
+        },
+    }
+}
+
+fn progress_printer(quiet: bool) -> impl FnMut(&IterationInfo) {
+    let mut header = false;
+    move |it: &IterationInfo| {
+        if quiet {
+            return;
+        }
+        if !header {
+            eprintln!(
+                "{:>5} {:>16} {:>10} {:>10}",
+                "iter", "objective", "inf_pr", "inf_du"
+            );
+            header = true;
+        }
+        eprintln!(
+            "{:>5} {:>16.9e} {:>10.2e} {:>10.2e}",
+            it.iteration, it.objective, it.primal_infeasibility, it.dual_infeasibility
+        );
+    }
+}
+
+/// The solution vector of a previous result, re-sampled onto this transcription.
+fn guess_from_result(dir: &Path, nlp: &Transcription) -> Result<Vec<f64>> {
+    let r = motus_report::result::read_result_dir(dir)?;
+    let traj = &r.trajectory;
+    if traj.joint_names.len() != nlp.problem.model.dof() {
+        bail!(
+            "{}: the result has {} joints but the task's model has {}",
+            dir.display(),
+            traj.joint_names.len(),
+            nlp.problem.model.dof()
+        );
+    }
+    let mut x = nlp.initial_guess().to_vec();
+    let t = r.final_time;
+    if let Some(tv) = nlp.layout.time {
+        x[tv] = t;
+    }
+    if let Some(d) = &nlp.discretization {
+        let profile = |s: f64, q: &mut [f64], dq: &mut [f64]| {
+            let qs = traj.q_at(s * t);
+            let e = 1e-4;
+            let qa = traj.q_at((s - e).max(0.0) * t);
+            let qb = traj.q_at((s + e).min(1.0) * t);
+            let ds = (s + e).min(1.0) - (s - e).max(0.0);
+            for j in 0..q.len() {
+                q[j] = qs[j];
+                dq[j] = (qb[j] - qa[j]) / ds;
+            }
+        };
+        let xs = d.fit(&profile);
+        let off = nlp.layout.state_offset;
+        x[off..off + xs.len()].copy_from_slice(&xs);
+    }
+    Ok(x)
+}
+
+fn solve_command(
+    task: &Path,
+    m: &MethodArgs,
+    output: &Path,
+    guess: Option<&Path>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let p = load_problem(task, m)?;
+    let model = p.model.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // A second Ctrl-C while stopping kills the process the usual way.
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let initial = match guess {
+        Some(dir) => {
+            let probe = Transcription::new(p.clone()).map_err(anyhow::Error::from)?;
+            Some(guess_from_result(dir, &probe)?)
+        }
+        None => None,
+    };
+    let mut printer = progress_printer(quiet);
+    let (outcome, nlp) = solve(p, Some(stop), initial.as_deref(), &mut printer)?;
+    let result = result_file(task, &model, &nlp, &outcome);
+    motus_report::result::write_result_dir(output, &result).map_err(anyhow::Error::from)?;
+    let status = outcome.solution.status;
+    eprintln!(
+        "{}: T = {:.6} s, objective = {:.9e}, {} iterations, {:.3} s, max constraint violation {:.2e}",
+        status.as_str(),
+        outcome.final_time,
+        outcome.solution.objective,
+        outcome.solution.iterations,
+        outcome.solution.solve_seconds,
+        outcome.solution.constraint_violation
+    );
+    eprintln!("wrote {}", output.join("result.json").display());
+    if status.is_success() {
+        Ok(())
+    } else {
+        eprintln!("hint: {}", status.hint());
+        Err(Failure::Solve)
+    }
+}
+
+fn variables_description(f: Formulation, d: DiscretizationKind, free_time: bool) -> String {
+    let t = if free_time { "T, " } else { "" };
+    let q = match d {
+        DiscretizationKind::CentralDifference | DiscretizationKind::Chebyshev => "q",
+        DiscretizationKind::Hermite => "q, qd",
+        DiscretizationKind::BSpline => "P_q",
+    };
+    match f {
+        Formulation::StateElimination => format!("{t}tau"),
+        Formulation::DirectCollocation => format!("{t}{q}, tau"),
+        Formulation::DifferentialInclusion => format!("{t}{q}"),
+    }
+}
+
+fn compare_command(
+    task: &Path,
+    intervals: Option<usize>,
+    control_points: Option<usize>,
+    csv: &Path,
+) -> Result<(), Failure> {
+    let base = load_problem(
+        task,
+        &MethodArgs {
+            intervals,
+            control_points,
+            ..MethodArgs::default()
+        },
+    )?;
+    let mut rows = Vec::new();
+    let mut failed = false;
+    for f in Formulation::ALL {
+        for d in DiscretizationKind::ALL {
+            if f == Formulation::StateElimination && d != DiscretizationKind::CentralDifference {
+                continue;
+            }
+            let mut p = base.clone();
+            p.method.formulation = f;
+            p.method.discretization = d;
+            let model = p.model.clone();
+            let free = p.free_time();
+            eprintln!(
+                "solving {} {} ...",
+                f.as_str(),
+                if f == Formulation::StateElimination {
+                    "grid"
+                } else {
+                    d.as_str()
+                }
+            );
+            let (o, nlp) = solve(p, None, None, &mut |_| {})?;
+            failed |= !o.solution.status.is_success();
+            let r = result_file(task, &model, &nlp, &o);
+            rows.push(motus_report::table::ComparisonRow::from_result(
+                &r,
+                variables_description(f, d, free),
+            ));
+        }
+    }
+    println!("{}", motus_report::table::comparison_markdown(&rows));
+    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    motus_report::result::write_atomically(
+        csv,
+        motus_report::table::comparison_csv(&rows).as_bytes(),
+    )
+    .map_err(anyhow::Error::from)?;
+    eprintln!("wrote {}", csv.display());
+    if failed {
+        eprintln!("some pairs did not solve; see the Status column");
+        return Err(Failure::Solve);
+    }
+    Ok(())
+}
+
+fn check_command(task: &Path, m: &MethodArgs) -> Result<(), Failure> {
+    let p = load_problem(task, m)?;
+    let mut nlp = Transcription::new(p).map_err(anyhow::Error::from)?;
+    let mut x = nlp.initial_guess().to_vec();
+    // Move off the (often symmetric) guess deterministically so no entry vanishes by accident.
+    for (i, v) in x.iter_mut().enumerate() {
+        *v += 1e-3 * ((i as f64 * 0.7548776662).fract() - 0.5);
+    }
+    let dims = motus_solve::Nlp::dims(&nlp);
+    let options = motus_solve::CheckOptions {
+        hessian: nlp.has_exact_hessian(),
+        ..Default::default()
+    };
+    let report =
+        motus_solve::check_derivatives(&mut nlp, &x, &options).map_err(|e| anyhow!("{e}"))?;
+    println!(
+        "variables {}, constraints {}, Jacobian non-zeros {}, Hessian non-zeros {}",
+        dims.variables, dims.constraints, dims.jacobian_nonzeros, dims.hessian_nonzeros
+    );
+    let show = |name: &str, part: &motus_solve::PartReport| {
+        let worst = part.worst_relative.as_ref();
+        match worst {
+            Some(w) => println!(
+                "{name:<9} {} entries, worst relative error {:.2e} at ({}, {}): exact {:.9e}, finite difference {:.9e}",
+                part.compared, w.relative_error, w.row, w.col, w.exact, w.finite_difference
+            ),
+            None => println!("{name:<9} {} entries", part.compared),
+        }
+    };
+    show("gradient", &report.gradient);
+    show("jacobian", &report.jacobian);
+    match &report.hessian {
+        Some(h) => show("hessian", h),
+        None => println!("hessian   not checked (L-BFGS)"),
+    }
+    let tol = 1e-5;
+    if report.passes(tol) {
+        println!("ok: all derivatives agree with finite differences to {tol:e} (relative)");
+        Ok(())
+    } else {
+        println!("MISMATCH: some derivative differs from finite differences by more than {tol:e}");
+        Err(Failure::Solve)
+    }
+}
+
+fn model_command(name: &str) -> Result<()> {
+    let model = resolve_model(name, None)?;
+    let n = model.dof();
+    println!(
+        "model {} ({} DOF, {} links with mass, total mass {:.3} kg)",
+        model.name,
+        n,
+        model.links.iter().filter(|l| l.mass > 0.0).count(),
+        model.total_mass()
+    );
+    if !model.description.is_empty() {
+        println!("{}", model.description);
+    }
+    println!("gravity {:?} m/s^2", model.gravity);
+    println!(
+        "{:>3} {:<24} {:<9} {:<24} {:>8} {:>21} {:>9} {:>21} {:>8}",
+        "#", "joint", "type", "parent", "mass", "q limits", "qd max", "tau limits", "q_N"
+    );
+    let fmt_pair = |a: f64, b: f64| {
+        if a.is_finite() || b.is_finite() {
+            format!("[{a:.3}, {b:.3}]")
+        } else {
+            "none".into()
+        }
+    };
+    for (i, (j, l)) in model.joints.iter().zip(&model.links).enumerate() {
+        let parent = j
+            .parent
+            .map_or("base".to_string(), |p| model.joints[p].name.clone());
+        let kind = format!("{:?}", j.kind).to_lowercase();
+        let vel = if j.velocity_limit.is_finite() {
+            format!("{:.2}", j.velocity_limit)
+        } else {
+            "none".into()
+        };
+        println!(
+            "{i:>3} {:<24} {:<9} {:<24} {:>8.3} {:>21} {:>9} {:>21} {:>8.3}",
+            j.name,
+            kind,
+            parent,
+            l.mass,
+            fmt_pair(j.q_lower, j.q_upper),
+            vel,
+            fmt_pair(j.tau_lower, j.tau_upper),
+            j.q_natural
+        );
+    }
+    for p in &model.points {
+        println!(
+            "point {} on {} at {:?} m",
+            p.name, model.joints[p.link].name, p.position
+        );
+    }
+    if !model.self_collision.is_empty() {
+        println!("self-collision pairs: {}", model.self_collision.len());
+    }
+    // Validity report: the model loaded, so its file is valid; check the dynamics too.
+    let mut data = Data::<f64>::new(&model);
+    let q = model.q_natural();
+    let m = motus_model::dynamics::mass_matrix(&model, &mut data, &q).to_vec();
+    let mut chol = m.clone();
+    let mut rhs = vec![1.0; n];
+    match motus_model::dynamics::cholesky_solve(&mut chol, n, &mut rhs) {
+        Ok(()) => println!("valid: mass matrix positive definite at the natural posture"),
+        Err(e) => println!("warning: {e} at the natural posture (a massless chain end?)"),
+    }
+    Ok(())
+}
+
+/// Parses the states CSV of `inverse-dynamics`.
+fn inverse_dynamics_command(model_name: &str, states: &Path, output: Option<&Path>) -> Result<()> {
+    let model = resolve_model(model_name, None)?;
+    let n = model.dof();
+    let file = states.display().to_string();
+    let text =
+        std::fs::read_to_string(states).with_context(|| format!("{file}: cannot read the file"))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| anyhow!("{file}: the file is empty; it needs a header line"))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |name: &str| cols.iter().position(|c| *c == name);
+    let time_col =
+        find("time").ok_or_else(|| anyhow!("{file}: line 1: no `time` column in the header"))?;
+    let index = |prefix: &str| -> Result<Vec<usize>> {
+        model
+            .joints
+            .iter()
+            .map(|j| {
+                find(&format!("{prefix}_{}", j.name))
+                    .ok_or_else(|| anyhow!("{file}: line 1: missing column `{prefix}_{}`", j.name))
+            })
+            .collect()
+    };
+    let (iq, iqd, iqdd) = (index("q")?, index("qd")?, index("qdd")?);
+    let mut data = Data::<f64>::new(&model);
+    let mut out = String::from("time");
+    for j in &model.joints {
+        out.push_str(&format!(",tau_{}", j.name));
+    }
+    out.push('\n');
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for (ln, line) in lines {
+        let vals: Vec<&str> = line.split(',').map(str::trim).collect();
+        if vals.len() != cols.len() {
+            bail!(
+                "{file}: line {}: {} values but the header has {} columns",
+                ln + 1,
+                vals.len(),
+                cols.len()
+            );
+        }
+        let num = |c: usize| -> Result<f64> {
+            let v: f64 = vals[c].parse().map_err(|_| {
+                anyhow!(
+                    "{file}: line {}: column `{}`: `{}` is not a number",
+                    ln + 1,
+                    cols[c],
+                    vals[c]
+                )
+            })?;
+            if !v.is_finite() {
+                bail!(
+                    "{file}: line {}: column `{}`: {v} is not finite",
+                    ln + 1,
+                    cols[c]
+                );
+            }
+            Ok(v)
+        };
+        let t = num(time_col)?;
+        for j in 0..n {
+            q[j] = num(iq[j])?;
+            qd[j] = num(iqd[j])?;
+            qdd[j] = num(iqdd[j])?;
+        }
+        let tau = inverse_dynamics(&model, &mut data, &q, &qd, &qdd, &[]);
+        out.push_str(&format!("{t}"));
+        for v in tau {
+            out.push_str(&format!(",{v}"));
+        }
+        out.push('\n');
+    }
+    match output {
+        Some(path) => {
+            motus_report::result::write_atomically(path, out.as_bytes())?;
+            eprintln!("wrote {}", path.display());
+        }
+        None => print!("{out}"),
+    }
+    Ok(())
+}

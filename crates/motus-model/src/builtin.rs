@@ -6,8 +6,16 @@ use crate::model::Model;
 
 /// (name, file name, file text)
 const BUILTINS: &[(&str, &str, &str)] = &[
-    ("two_link_arm", "models/two_link_arm.toml", include_str!("../../../models/two_link_arm.toml")),
-    ("upper_body", "models/upper_body.toml", include_str!("../../../models/upper_body.toml")),
+    (
+        "two_link_arm",
+        "models/two_link_arm.toml",
+        include_str!("../../../models/two_link_arm.toml"),
+    ),
+    (
+        "upper_body",
+        "models/upper_body.toml",
+        include_str!("../../../models/upper_body.toml"),
+    ),
 ];
 
 /// Names of the built-in models.
@@ -39,11 +47,19 @@ pub fn resolve_model(name_or_path: &str, scale: Option<(f64, f64)>) -> Result<Mo
         (spec, file.to_string())
     } else if path.exists() || name_or_path.contains(['/', '.']) {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io { file: file.clone(), message: e.to_string() })?;
-        let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
         (parse_model_spec(&text, json, &file)?, file)
     } else {
-        return Err(ModelError::UnknownBuiltin(name_or_path.to_string(), builtin_names().join(", ")));
+        return Err(ModelError::UnknownBuiltin(
+            name_or_path.to_string(),
+            builtin_names().join(", "),
+        ));
     };
     let spec = match scale {
         Some((stature, mass)) => scale_model(&spec, stature, mass, &file)?,

@@ -18,7 +18,7 @@
 //! expressed in frame(j) at its origin.
 
 use crate::model::{JointKind, Model};
-use crate::spatial::{c, congruence, M3, Real, V3};
+use crate::spatial::{c, congruence, Real, M3, V3};
 
 /// An external point force acting ON link `link` at `point` (frame(link) coordinates, m);
 /// `force` is in world coordinates, N.
@@ -40,7 +40,11 @@ pub(crate) struct SpatialInertia<S> {
 
 impl<S: Real> SpatialInertia<S> {
     fn zero() -> Self {
-        Self { mass: S::zero(), first_moment: V3::zero(), inertia: M3::zero() }
+        Self {
+            mass: S::zero(),
+            first_moment: V3::zero(),
+            inertia: M3::zero(),
+        }
     }
 
     /// Force (angular, linear) = I * motion (angular w, linear v).
@@ -64,7 +68,11 @@ impl<S: Real> SpatialInertia<S> {
                 inertia.0[i][j] -= self.mass * pp.0[i][j] + cross.0[i][j];
             }
         }
-        Self { mass: self.mass, first_moment: h + pos.scale(self.mass), inertia }
+        Self {
+            mass: self.mass,
+            first_moment: h + pos.scale(self.mass),
+            inertia,
+        }
     }
 
     fn add(&mut self, o: &Self) {
@@ -187,8 +195,8 @@ pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
             }
             Some(p) => {
                 data.world_rotation[j] = data.world_rotation[p].mul(&data.rotation[j]);
-                data.world_translation[j] =
-                    data.world_translation[p] + data.world_rotation[p].mul_vec(&data.translation[j]);
+                data.world_translation[j] = data.world_translation[p]
+                    + data.world_rotation[p].mul_vec(&data.translation[j]);
             }
         }
     }
@@ -284,7 +292,11 @@ pub fn potential_energy<S: Real>(model: &Model, data: &Data<S>) -> S {
 pub fn com_heights<S: Real>(model: &Model, data: &Data<S>, heights: &mut [S]) {
     let g = model.gravity;
     let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-    let up = if norm > 0.0 { [-g[0] / norm, -g[1] / norm, -g[2] / norm] } else { [0.0, 0.0, 1.0] };
+    let up = if norm > 0.0 {
+        [-g[0] / norm, -g[1] / norm, -g[2] / norm]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
     let up = V3::<S>::from_f64(up);
     for (j, link) in model.links.iter().enumerate() {
         heights[j] = point_position(data, j, &link.com).dot(&up);
@@ -308,7 +320,12 @@ pub fn inverse_dynamics<'a, S: Real>(
         let pos = data.translation[j];
         let (wp, vp, ap_ang, ap_lin) = match joint.parent {
             None => (V3::zero(), V3::zero(), V3::zero(), -g),
-            Some(p) => (data.velocity[p].0, data.velocity[p].1, data.acceleration[p].0, data.acceleration[p].1),
+            Some(p) => (
+                data.velocity[p].0,
+                data.velocity[p].1,
+                data.acceleration[p].0,
+                data.acceleration[p].1,
+            ),
         };
         let sw = data.axis_angular[j];
         let sv = data.axis_linear[j];
@@ -317,7 +334,10 @@ pub fn inverse_dynamics<'a, S: Real>(
         let w = rot.tr_mul_vec(&wp) + sw_qd;
         let v = rot.tr_mul_vec(&(vp + wp.cross(&pos))) + sv_qd;
         let a_ang = rot.tr_mul_vec(&ap_ang) + sw.scale(qdd[j]) + w.cross(&sw_qd);
-        let a_lin = rot.tr_mul_vec(&(ap_lin + ap_ang.cross(&pos))) + sv.scale(qdd[j]) + w.cross(&sv_qd) + v.cross(&sw_qd);
+        let a_lin = rot.tr_mul_vec(&(ap_lin + ap_ang.cross(&pos)))
+            + sv.scale(qdd[j])
+            + w.cross(&sv_qd)
+            + v.cross(&sw_qd);
         data.velocity[j] = (w, v);
         data.acceleration[j] = (a_ang, a_lin);
         let inertia = &data.inertia[j];
@@ -367,8 +387,10 @@ pub fn mass_matrix<'a, S: Real>(model: &Model, data: &'a mut Data<S>, q: &[S]) -
         }
     }
     for j in 0..n {
-        let (mut f_ang, mut f_lin) = data.composite[j].apply(&data.axis_angular[j], &data.axis_linear[j]);
-        data.mass_matrix[j * n + j] = data.axis_angular[j].dot(&f_ang) + data.axis_linear[j].dot(&f_lin);
+        let (mut f_ang, mut f_lin) =
+            data.composite[j].apply(&data.axis_angular[j], &data.axis_linear[j]);
+        data.mass_matrix[j * n + j] =
+            data.axis_angular[j].dot(&f_ang) + data.axis_linear[j].dot(&f_lin);
         let mut i = j;
         while let Some(p) = model.joints[i].parent {
             let rot = data.rotation[i];
@@ -426,7 +448,11 @@ pub fn forward_dynamics<'a, S: Real>(
 
 /// Solves A x = b in place for symmetric positive definite A (row-major, overwritten by
 /// its Cholesky factor).
-pub fn cholesky_solve<S: Real>(a: &mut [S], n: usize, b: &mut [S]) -> Result<(), SingularMassMatrix> {
+pub fn cholesky_solve<S: Real>(
+    a: &mut [S],
+    n: usize,
+    b: &mut [S],
+) -> Result<(), SingularMassMatrix> {
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {

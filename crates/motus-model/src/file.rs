@@ -15,7 +15,11 @@ pub enum ModelError {
     #[error("{file}: {message}")]
     Syntax { file: String, message: String },
     #[error("{file}: `{key}`: {message}")]
-    Invalid { file: String, key: String, message: String },
+    Invalid {
+        file: String,
+        key: String,
+        message: String,
+    },
     #[error("unknown built-in model `{0}` (built-in models: {1})")]
     UnknownBuiltin(String, String),
 }
@@ -107,8 +111,15 @@ pub enum InertiaSpec {
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ShapeSpec {
-    Sphere { center: [f64; 3], radius: f64 },
-    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Sphere {
+        center: [f64; 3],
+        radius: f64,
+    },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
@@ -123,8 +134,13 @@ pub struct PointSpec {
 /// Reads a model file; `.json` files are JSON, everything else TOML.
 pub fn load_model_file(path: &Path) -> Result<Model, ModelError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io { file: file.clone(), message: e.to_string() })?;
-    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let spec = parse_model_spec(&text, is_json, &file)?;
     build_model(&spec, &file)
 }
@@ -132,9 +148,15 @@ pub fn load_model_file(path: &Path) -> Result<Model, ModelError> {
 /// Parses the text of a model file without validating it.
 pub fn parse_model_spec(text: &str, json: bool, file: &str) -> Result<ModelSpec, ModelError> {
     if json {
-        serde_json::from_str(text).map_err(|e| ModelError::Syntax { file: file.to_string(), message: e.to_string() })
+        serde_json::from_str(text).map_err(|e| ModelError::Syntax {
+            file: file.to_string(),
+            message: e.to_string(),
+        })
     } else {
-        toml::from_str(text).map_err(|e| ModelError::Syntax { file: file.to_string(), message: e.to_string().trim_end().to_string() })
+        toml::from_str(text).map_err(|e| ModelError::Syntax {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })
     }
 }
 
@@ -144,7 +166,11 @@ struct Checker<'a> {
 
 impl Checker<'_> {
     fn err(&self, key: impl Into<String>, message: impl Into<String>) -> ModelError {
-        ModelError::Invalid { file: self.file.to_string(), key: key.into(), message: message.into() }
+        ModelError::Invalid {
+            file: self.file.to_string(),
+            key: key.into(),
+            message: message.into(),
+        }
     }
     fn finite(&self, key: &str, values: &[f64]) -> Result<(), ModelError> {
         match values.iter().find(|v| !v.is_finite()) {
@@ -165,7 +191,10 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
     if spec.joints.is_empty() {
         return Err(ck.err("joints", "the model needs at least one joint"));
     }
-    for (key, v) in [("reference_stature", spec.reference_stature), ("reference_mass", spec.reference_mass)] {
+    for (key, v) in [
+        ("reference_stature", spec.reference_stature),
+        ("reference_mass", spec.reference_mass),
+    ] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ck.err(key, format!("must be a positive number, got {v}")));
@@ -181,19 +210,30 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
             return Err(ck.err(format!("{key}.name"), "must not be empty"));
         }
         if j.name == "base" {
-            return Err(ck.err(format!("{key}.name"), "`base` is reserved for the world frame"));
+            return Err(ck.err(
+                format!("{key}.name"),
+                "`base` is reserved for the world frame",
+            ));
         }
         if let Some(k) = spec.joints[..i].iter().position(|o| o.name == j.name) {
-            return Err(ck.err(format!("{key}.name"), format!("duplicate joint name `{}` (also joints[{k}])", j.name)));
+            return Err(ck.err(
+                format!("{key}.name"),
+                format!("duplicate joint name `{}` (also joints[{k}])", j.name),
+            ));
         }
         let key = format!("joints[{i}] ({})", j.name);
         parent_of[i] = match j.parent.as_deref() {
             None | Some("base") => None,
             Some(p) => match index_of(p) {
-                Some(k) if k == i => return Err(ck.err(format!("{key}.parent"), "a joint cannot be its own parent")),
+                Some(k) if k == i => {
+                    return Err(ck.err(format!("{key}.parent"), "a joint cannot be its own parent"))
+                }
                 Some(k) => Some(k),
                 None => {
-                    return Err(ck.err(format!("{key}.parent"), format!("unknown parent joint `{p}` (use \"base\" for the world frame)")))
+                    return Err(ck.err(
+                        format!("{key}.parent"),
+                        format!("unknown parent joint `{p}` (use \"base\" for the world frame)"),
+                    ))
                 }
             },
         };
@@ -208,8 +248,12 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
     let mut links = Vec::with_capacity(n);
     for &old in &order {
         let j = &spec.joints[old];
-        let (q_lower, q_upper) = j.limits.map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l[0], l[1]));
-        let (tau_lower, tau_upper) = j.torque_limits.map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l[0], l[1]));
+        let (q_lower, q_upper) = j
+            .limits
+            .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l[0], l[1]));
+        let (tau_lower, tau_upper) = j
+            .torque_limits
+            .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l[0], l[1]));
         joints.push(Joint {
             name: j.name.clone(),
             kind: j.kind,
@@ -227,7 +271,12 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
             stiffness: j.stiffness,
         });
         links.push(match &j.link {
-            None => Link { mass: 0.0, com: [0.0; 3], inertia: [[0.0; 3]; 3], shapes: vec![] },
+            None => Link {
+                mass: 0.0,
+                com: [0.0; 3],
+                inertia: [[0.0; 3]; 3],
+                shapes: vec![],
+            },
             Some(l) => Link {
                 mass: l.mass,
                 com: l.com,
@@ -244,7 +293,10 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
         });
     }
     if links.iter().all(|l| l.mass == 0.0) {
-        return Err(ck.err("joints", "no joint has a [link] with mass; the model has no dynamics"));
+        return Err(ck.err(
+            "joints",
+            "no joint has a [link] with mass; the model has no dynamics",
+        ));
     }
     let mut points = Vec::with_capacity(spec.points.len());
     for (i, p) in spec.points.iter().enumerate() {
@@ -253,17 +305,30 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
             return Err(ck.err(format!("points[{i}].name"), "must not be empty"));
         }
         if spec.points[..i].iter().any(|o| o.name == p.name) {
-            return Err(ck.err(format!("{key}.name"), format!("duplicate point name `{}`", p.name)));
+            return Err(ck.err(
+                format!("{key}.name"),
+                format!("duplicate point name `{}`", p.name),
+            ));
         }
-        let link = index_of(&p.link).ok_or_else(|| ck.err(format!("{key}.link"), format!("unknown joint/link `{}`", p.link)))?;
+        let link = index_of(&p.link).ok_or_else(|| {
+            ck.err(
+                format!("{key}.link"),
+                format!("unknown joint/link `{}`", p.link),
+            )
+        })?;
         ck.finite(&format!("{key}.position"), &p.position)?;
-        points.push(Point { name: p.name.clone(), link: new_index[link], position: p.position });
+        points.push(Point {
+            name: p.name.clone(),
+            link: new_index[link],
+            position: p.position,
+        });
     }
     let mut self_collision = Vec::new();
     for (i, [a, b]) in spec.self_collision.iter().enumerate() {
         let key = format!("self_collision[{i}]");
         let find = |name: &str| {
-            let k = index_of(name).ok_or_else(|| ck.err(&key, format!("unknown joint/link `{name}`")))?;
+            let k = index_of(name)
+                .ok_or_else(|| ck.err(&key, format!("unknown joint/link `{name}`")))?;
             if links[new_index[k]].shapes.is_empty() {
                 return Err(ck.err(&key, format!("link `{name}` has no collision shapes")));
             }
@@ -287,11 +352,21 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
 }
 
 fn check_joint(ck: &Checker, key: &str, j: &JointSpec) -> Result<(), ModelError> {
-    for (k, v) in [("theta0", j.theta0), ("d0", j.d0), ("a", j.a), ("alpha", j.alpha), ("q_natural", j.q_natural), ("stiffness", j.stiffness)] {
+    for (k, v) in [
+        ("theta0", j.theta0),
+        ("d0", j.d0),
+        ("a", j.a),
+        ("alpha", j.alpha),
+        ("q_natural", j.q_natural),
+        ("stiffness", j.stiffness),
+    ] {
         ck.finite(&format!("{key}.{k}"), &[v])?;
     }
     if j.stiffness < 0.0 {
-        return Err(ck.err(format!("{key}.stiffness"), format!("must be >= 0, got {}", j.stiffness)));
+        return Err(ck.err(
+            format!("{key}.stiffness"),
+            format!("must be >= 0, got {}", j.stiffness),
+        ));
     }
     for (k, lim) in [("limits", j.limits), ("torque_limits", j.torque_limits)] {
         if let Some([lo, hi]) = lim {
@@ -299,18 +374,27 @@ fn check_joint(ck: &Checker, key: &str, j: &JointSpec) -> Result<(), ModelError>
                 return Err(ck.err(format!("{key}.{k}"), "must not be NaN"));
             }
             if lo > hi {
-                return Err(ck.err(format!("{key}.{k}"), format!("lower limit {lo} is greater than upper limit {hi}")));
+                return Err(ck.err(
+                    format!("{key}.{k}"),
+                    format!("lower limit {lo} is greater than upper limit {hi}"),
+                ));
             }
         }
     }
     if let Some([lo, hi]) = j.torque_limits {
         if lo > 0.0 || hi < 0.0 {
-            return Err(ck.err(format!("{key}.torque_limits"), format!("[{lo}, {hi}] must contain 0 (a joint at rest may need no torque)")));
+            return Err(ck.err(
+                format!("{key}.torque_limits"),
+                format!("[{lo}, {hi}] must contain 0 (a joint at rest may need no torque)"),
+            ));
         }
     }
     if let Some(v) = j.velocity_limit {
         if v.is_nan() || v <= 0.0 {
-            return Err(ck.err(format!("{key}.velocity_limit"), format!("must be positive, got {v}")));
+            return Err(ck.err(
+                format!("{key}.velocity_limit"),
+                format!("must be positive, got {v}"),
+            ));
         }
     }
     if let Some(l) = &j.link {
@@ -328,11 +412,16 @@ fn check_joint(ck: &Checker, key: &str, j: &JointSpec) -> Result<(), ModelError>
             let skey = format!("{key}.shapes[{s}]");
             let (pts, r): (Vec<f64>, f64) = match shape {
                 ShapeSpec::Sphere { center, radius } => (center.to_vec(), *radius),
-                ShapeSpec::Capsule { a, b, radius } => (a.iter().chain(b).copied().collect(), *radius),
+                ShapeSpec::Capsule { a, b, radius } => {
+                    (a.iter().chain(b).copied().collect(), *radius)
+                }
             };
             ck.finite(&skey, &pts)?;
             if !(r.is_finite() && r > 0.0) {
-                return Err(ck.err(format!("{skey}.radius"), format!("must be positive, got {r}")));
+                return Err(ck.err(
+                    format!("{skey}.radius"),
+                    format!("must be positive, got {r}"),
+                ));
             }
         }
     }
@@ -342,7 +431,9 @@ fn check_joint(ck: &Checker, key: &str, j: &JointSpec) -> Result<(), ModelError>
 fn inertia_matrix(spec: &InertiaSpec) -> [[f64; 3]; 3] {
     match *spec {
         InertiaSpec::Matrix(m) => m,
-        InertiaSpec::Entries([xx, yy, zz, xy, xz, yz]) => [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]],
+        InertiaSpec::Entries([xx, yy, zz, xy, xz, yz]) => {
+            [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+        }
     }
 }
 
@@ -359,7 +450,8 @@ pub fn symmetric_eigenvalues(m: &[[f64; 3]; 3]) -> [f64; 3] {
     let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
     let b = |i: usize, j: usize| (m[i][j] - if i == j { q } else { 0.0 }) / p;
-    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1)) - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+        - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
         + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
     let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
     let e1 = q + 2.0 * p * phi.cos();
@@ -375,12 +467,21 @@ fn check_inertia(ck: &Checker, key: &str, m: &[[f64; 3]; 3]) -> Result<(), Model
     let scale = m[0][0].abs() + m[1][1].abs() + m[2][2].abs();
     for (i, j) in [(0, 1), (0, 2), (1, 2)] {
         if (m[i][j] - m[j][i]).abs() > 1e-9 * scale.max(1e-12) {
-            return Err(ck.err(key, format!("is not symmetric: entry ({i},{j}) = {} but ({j},{i}) = {}", m[i][j], m[j][i])));
+            return Err(ck.err(
+                key,
+                format!(
+                    "is not symmetric: entry ({i},{j}) = {} but ({j},{i}) = {}",
+                    m[i][j], m[j][i]
+                ),
+            ));
         }
     }
     let e = symmetric_eigenvalues(m);
     if e[0] <= 0.0 {
-        return Err(ck.err(key, format!("is not positive definite: principal moments {:?} kg m^2", e)));
+        return Err(ck.err(
+            key,
+            format!("is not positive definite: principal moments {:?} kg m^2", e),
+        ));
     }
     // Triangle inequality of principal moments: the largest is at most the sum of the other two.
     if e[2] > (e[0] + e[1]) * (1.0 + 1e-9) {
@@ -392,7 +493,11 @@ fn check_inertia(ck: &Checker, key: &str, m: &[[f64; 3]; 3]) -> Result<(), Model
     Ok(())
 }
 
-fn topological_order(ck: &Checker, spec: &ModelSpec, parent_of: &[Option<usize>]) -> Result<Vec<usize>, ModelError> {
+fn topological_order(
+    ck: &Checker,
+    spec: &ModelSpec,
+    parent_of: &[Option<usize>],
+) -> Result<Vec<usize>, ModelError> {
     let n = parent_of.len();
     // Cycle check: following parents from any joint must reach the world in < n steps.
     for start in 0..n {
@@ -402,7 +507,10 @@ fn topological_order(ck: &Checker, spec: &ModelSpec, parent_of: &[Option<usize>]
         while let Some(p) = k {
             path.push(spec.joints[p].name.clone());
             if p == start || steps > n {
-                return Err(ck.err(format!("joints[{start}] ({}).parent", spec.joints[start].name), format!("the parents form a cycle: {}", path.join(" -> "))));
+                return Err(ck.err(
+                    format!("joints[{start}] ({}).parent", spec.joints[start].name),
+                    format!("the parents form a cycle: {}", path.join(" -> ")),
+                ));
             }
             k = parent_of[p];
             steps += 1;
@@ -424,16 +532,27 @@ fn topological_order(ck: &Checker, spec: &ModelSpec, parent_of: &[Option<usize>]
 /// Scales a model to another stature and body mass: lengths by s = stature / reference,
 /// masses by r = mass / reference, inertias by r s^2; stiffnesses by r s^2 and torque
 /// limits by r s (torque ~ mass x length under gravity).
-pub fn scale_model(spec: &ModelSpec, stature: f64, mass: f64, file: &str) -> Result<ModelSpec, ModelError> {
+pub fn scale_model(
+    spec: &ModelSpec,
+    stature: f64,
+    mass: f64,
+    file: &str,
+) -> Result<ModelSpec, ModelError> {
     let ck = Checker { file };
     let (Some(h0), Some(m0)) = (spec.reference_stature, spec.reference_mass) else {
         return Err(ck.err("reference_stature", "the model does not state the stature and mass it was built for, so it cannot be scaled"));
     };
     if !(stature.is_finite() && stature > 0.3 && stature < 3.0) {
-        return Err(ck.err("stature", format!("must be between 0.3 and 3 m, got {stature}")));
+        return Err(ck.err(
+            "stature",
+            format!("must be between 0.3 and 3 m, got {stature}"),
+        ));
     }
     if !(mass.is_finite() && mass > 1.0 && mass < 500.0) {
-        return Err(ck.err("body_mass", format!("must be between 1 and 500 kg, got {mass}")));
+        return Err(ck.err(
+            "body_mass",
+            format!("must be between 1 and 500 kg, got {mass}"),
+        ));
     }
     let s = stature / h0;
     let r = mass / m0;
@@ -460,7 +579,9 @@ pub fn scale_model(spec: &ModelSpec, stature: f64, mass: f64, file: &str) -> Res
             l.mass *= r;
             sc(&mut l.com);
             l.inertia = match l.inertia {
-                InertiaSpec::Matrix(m) => InertiaSpec::Matrix(m.map(|row| row.map(|x| x * r * s * s))),
+                InertiaSpec::Matrix(m) => {
+                    InertiaSpec::Matrix(m.map(|row| row.map(|x| x * r * s * s)))
+                }
                 InertiaSpec::Entries(e) => InertiaSpec::Entries(e.map(|x| x * r * s * s)),
             };
             for shape in &mut l.shapes {
@@ -482,4 +603,70 @@ pub fn scale_model(spec: &ModelSpec, stature: f64, mass: f64, file: &str) -> Res
         sc(&mut p.position);
     }
     Ok(out)
+}
+
+/// The file form of a model (inverse of [`build_model`] up to joint order and defaults),
+/// so that results can carry the model they were computed with.
+pub fn model_to_spec(model: &Model) -> ModelSpec {
+    let lim = |lo: f64, hi: f64| (lo.is_finite() || hi.is_finite()).then_some([lo, hi]);
+    ModelSpec {
+        name: model.name.clone(),
+        description: model.description.clone(),
+        gravity: model.gravity,
+        reference_stature: None,
+        reference_mass: None,
+        joints: model
+            .joints
+            .iter()
+            .zip(&model.links)
+            .map(|(j, l)| JointSpec {
+                name: j.name.clone(),
+                kind: j.kind,
+                parent: j.parent.map(|p| model.joints[p].name.clone()),
+                theta0: j.theta0,
+                d0: j.d0,
+                a: j.a,
+                alpha: j.alpha,
+                limits: lim(j.q_lower, j.q_upper),
+                velocity_limit: j.velocity_limit.is_finite().then_some(j.velocity_limit),
+                torque_limits: lim(j.tau_lower, j.tau_upper),
+                q_natural: j.q_natural,
+                stiffness: j.stiffness,
+                link: (l.mass > 0.0).then(|| LinkSpec {
+                    mass: l.mass,
+                    com: l.com,
+                    inertia: InertiaSpec::Matrix(l.inertia),
+                    shapes: l
+                        .shapes
+                        .iter()
+                        .map(|s| match *s {
+                            Shape::Sphere { center, radius } => {
+                                ShapeSpec::Sphere { center, radius }
+                            }
+                            Shape::Capsule { a, b, radius } => ShapeSpec::Capsule { a, b, radius },
+                        })
+                        .collect(),
+                }),
+            })
+            .collect(),
+        points: model
+            .points
+            .iter()
+            .map(|p| PointSpec {
+                name: p.name.clone(),
+                link: model.joints[p.link].name.clone(),
+                position: p.position,
+            })
+            .collect(),
+        self_collision: model
+            .self_collision
+            .iter()
+            .map(|c| {
+                [
+                    model.joints[c.0].name.clone(),
+                    model.joints[c.1].name.clone(),
+                ]
+            })
+            .collect(),
+    }
 }

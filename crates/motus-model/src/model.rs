@@ -24,9 +24,16 @@ pub enum JointKind {
 /// A collision shape fixed to a link, in frame(link) coordinates.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
-    Sphere { center: [f64; 3], radius: f64 },
+    Sphere {
+        center: [f64; 3],
+        radius: f64,
+    },
     /// The set of points within `radius` of the segment from `a` to `b`.
-    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
 }
 
 /// Mass properties of the link attached to frame(j).
@@ -126,7 +133,10 @@ impl Model {
 
     /// Parent indices as a flat array (`usize::MAX` for the world).
     pub fn parents(&self) -> Vec<usize> {
-        self.joints.iter().map(|j| j.parent.unwrap_or(usize::MAX)).collect()
+        self.joints
+            .iter()
+            .map(|j| j.parent.unwrap_or(usize::MAX))
+            .collect()
     }
 
     pub fn q_natural(&self) -> Vec<f64> {

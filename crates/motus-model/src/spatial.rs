@@ -146,7 +146,8 @@ impl<S: Real> M3<S> {
         let mut r = Self::zero();
         for i in 0..3 {
             for j in 0..3 {
-                r.0[i][j] = self.0[i][0] * o.0[0][j] + self.0[i][1] * o.0[1][j] + self.0[i][2] * o.0[2][j];
+                r.0[i][j] =
+                    self.0[i][0] * o.0[0][j] + self.0[i][1] * o.0[1][j] + self.0[i][2] * o.0[2][j];
             }
         }
         r

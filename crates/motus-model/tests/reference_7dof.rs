@@ -6,7 +6,8 @@ mod common;
 
 use common::reference_json;
 use motus_model::dynamics::{
-    forward_kinematics, inverse_dynamics, kinetic_energy, mass_matrix, point_jacobian, point_position, potential_energy,
+    forward_kinematics, inverse_dynamics, kinetic_energy, mass_matrix, point_jacobian,
+    point_position, potential_energy,
 };
 use motus_model::file::{build_model, InertiaSpec, JointSpec, LinkSpec, ModelSpec, PointSpec};
 use motus_model::{Data, ExternalForce, JointKind, Model};
@@ -26,14 +27,28 @@ fn arr3(v: &Value) -> [f64; 3] {
 fn reference_model(root: &Value) -> Model {
     let m = &root["model"];
     let joints_json = m["joints"].as_array().unwrap();
-    let name_of = |i: i64| joints_json[i as usize]["name"].as_str().unwrap().to_string();
+    let name_of = |i: i64| {
+        joints_json[i as usize]["name"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
     let joints = joints_json
         .iter()
         .map(|j| {
-            let inertia = j["inertia"].as_array().unwrap().iter().map(arr3).collect::<Vec<_>>();
+            let inertia = j["inertia"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(arr3)
+                .collect::<Vec<_>>();
             JointSpec {
                 name: j["name"].as_str().unwrap().to_string(),
-                kind: if j["type"] == "prismatic" { JointKind::Prismatic } else { JointKind::Revolute },
+                kind: if j["type"] == "prismatic" {
+                    JointKind::Prismatic
+                } else {
+                    JointKind::Revolute
+                },
                 parent: match j["parent"].as_i64().unwrap() {
                     -1 => None,
                     p => Some(name_of(p)),
@@ -60,7 +75,11 @@ fn reference_model(root: &Value) -> Model {
         .as_array()
         .unwrap()
         .iter()
-        .map(|t| PointSpec { name: t["name"].as_str().unwrap().to_string(), link: name_of(t["link"].as_i64().unwrap()), position: arr3(&t["point"]) })
+        .map(|t| PointSpec {
+            name: t["name"].as_str().unwrap().to_string(),
+            link: name_of(t["link"].as_i64().unwrap()),
+            position: arr3(&t["point"]),
+        })
         .collect();
     let spec = ModelSpec {
         name: m["name"].as_str().unwrap().to_string(),
@@ -78,7 +97,11 @@ fn reference_model(root: &Value) -> Model {
 fn assert_close(what: &str, id: i64, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{what} length, sample {id}");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        assert!((g - w).abs() <= 1e-9, "{what}[{k}] of sample {id}: got {g}, reference {w}, error {:e}", (g - w).abs());
+        assert!(
+            (g - w).abs() <= 1e-9,
+            "{what}[{k}] of sample {id}: got {g}, reference {w}, error {:e}",
+            (g - w).abs()
+        );
     }
 }
 
@@ -99,7 +122,11 @@ fn every_reference_value_matches() {
             .as_array()
             .unwrap()
             .iter()
-            .map(|e| ExternalForce { link: e["link"].as_u64().unwrap() as usize, point: arr3(&e["point"]), force: arr3(&e["force"]) })
+            .map(|e| ExternalForce {
+                link: e["link"].as_u64().unwrap() as usize,
+                point: arr3(&e["point"]),
+                force: arr3(&e["force"]),
+            })
             .collect();
         with_force += usize::from(!ext.is_empty());
         let tau = inverse_dynamics(&model, &mut data, &q, &qd, &qdd, &ext).to_vec();
@@ -112,7 +139,10 @@ fn every_reference_value_matches() {
             let t = vec_of(t);
             let r = data.world_rotation[j].0;
             let p = data.world_translation[j].0;
-            let got: Vec<f64> = (0..3).flat_map(|i| [r[i][0], r[i][1], r[i][2], p[i]]).chain([0.0, 0.0, 0.0, 1.0]).collect();
+            let got: Vec<f64> = (0..3)
+                .flat_map(|i| [r[i][0], r[i][1], r[i][2], p[i]])
+                .chain([0.0, 0.0, 0.0, 1.0])
+                .collect();
             assert_close("frame transform", id, &got, &t);
         }
         for (t, tip) in model.points.iter().enumerate() {

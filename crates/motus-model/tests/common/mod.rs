@@ -10,6 +10,7 @@ pub fn reference_dir() -> PathBuf {
 
 pub fn reference_json(name: &str) -> serde_json::Value {
     let path = reference_dir().join(name);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     serde_json::from_str(&text).expect("reference JSON")
 }

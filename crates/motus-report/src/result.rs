@@ -1,0 +1,593 @@
+//! The result file: one directory holding `result.json` (everything: solver outcome,
+//! problem sizes, objective terms, the model and the trajectory) and `trajectory.csv`
+//! (the same trajectory as a table, for spreadsheets and plotting tools).
+//!
+//! Numbers that are not finite (a failed solve may report a NaN objective or an
+//! infinite constraint violation) cannot be JSON numbers; they are written as the
+//! strings `"NaN"`, `"Infinity"` and `"-Infinity"` and read back as such, so every
+//! result that can be written can be read.
+
+use crate::ReportError;
+use motus_model::file::{build_model, ModelSpec};
+use motus_model::Model;
+use serde::{Deserialize, Serialize};
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// File name of the result inside a result directory.
+pub const RESULT_FILE: &str = "result.json";
+/// File name of the trajectory table inside a result directory.
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+
+/// Everything a solve produced, self-contained (it carries the model).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResultFile {
+    /// `"solved"` on success, else the solver's outcome in snake_case
+    /// (e.g. `"maximum_iterations_exceeded"`, `"infeasible"`).
+    pub status: String,
+    /// Human-readable outcome, with a hint on what to try when the solve failed.
+    pub message: String,
+    /// Formulation name (e.g. `"differential_inclusion"`, `"direct_collocation"`).
+    pub formulation: String,
+    /// Discretization name (e.g. `"central_difference"`, `"hermite"`, `"b_spline"`).
+    pub discretization: String,
+    /// Number of time intervals N.
+    pub intervals: usize,
+    /// Number of B-spline control points per joint (nct), `None` for other discretizations.
+    pub control_points: Option<usize>,
+    /// Final time T, s.
+    #[serde(with = "num")]
+    pub final_time: f64,
+    /// Objective value at the solution (units of the objective terms).
+    #[serde(with = "num")]
+    pub objective: f64,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Wall-clock time of the solve, s.
+    #[serde(with = "num")]
+    pub solve_seconds: f64,
+    /// Number of NLP variables.
+    pub variables: usize,
+    /// Number of NLP constraints (bounds on variables not counted).
+    pub constraints: usize,
+    /// Structural non-zeros of the constraint Jacobian.
+    pub jacobian_nonzeros: usize,
+    /// Entries of the dense constraint Jacobian (variables x constraints).
+    pub jacobian_dense_nonzeros: usize,
+    /// Largest constraint violation at the solution (units of the constraints).
+    #[serde(with = "num")]
+    pub constraint_violation: f64,
+    /// The weighted terms that make up the objective.
+    pub objective_terms: Vec<ObjectiveTermValue>,
+    /// Task file path, or task name for a built-in task.
+    pub task: String,
+    /// The model the motion was predicted for. JSON has no infinity, so infinite joint
+    /// limits are written as +-1.7976931348623157e308 (`f64::MAX`) and read back as
+    /// infinite.
+    #[serde(with = "model_json")]
+    pub model: ModelSpec,
+    /// The predicted motion.
+    pub trajectory: Trajectory,
+}
+
+/// One term of the objective.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveTermValue {
+    /// Term name (e.g. `"time"`, `"torque_squared"`).
+    pub name: String,
+    /// Weight the term enters the objective with.
+    #[serde(with = "num")]
+    pub weight: f64,
+    /// Unweighted value of the term.
+    #[serde(with = "num")]
+    pub value: f64,
+}
+
+/// The motion, sampled. Arrays are indexed `[sample][joint]`, joints in the order of
+/// `joint_names`. Units: s; rad, rad/s, rad/s^2 and N m for revolute joints; m, m/s,
+/// m/s^2 and N for prismatic joints.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectory {
+    pub joint_names: Vec<String>,
+    /// Sample times, s, non-decreasing.
+    #[serde(with = "num_vec")]
+    pub time: Vec<f64>,
+    /// Joint positions q.
+    #[serde(with = "num_matrix")]
+    pub q: Vec<Vec<f64>>,
+    /// Joint velocities qd.
+    #[serde(with = "num_matrix")]
+    pub qd: Vec<Vec<f64>>,
+    /// Joint accelerations qdd.
+    #[serde(with = "num_matrix")]
+    pub qdd: Vec<Vec<f64>>,
+    /// Joint torques tau (forces for prismatic joints).
+    #[serde(with = "num_matrix")]
+    pub tau: Vec<Vec<f64>>,
+}
+
+impl Trajectory {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+
+    /// Checks that every array has one row per sample and one column per joint and
+    /// that the sample times are finite and non-decreasing.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.joint_names.len();
+        if let Some(i) = (0..self.time.len()).find(|&i| !self.time[i].is_finite()) {
+            return Err(format!(
+                "trajectory.time[{i}] is {}, expected a finite time in s",
+                self.time[i]
+            ));
+        }
+        if let Some(i) = (1..self.time.len()).find(|&i| self.time[i] < self.time[i - 1]) {
+            return Err(format!(
+                "trajectory.time must be non-decreasing, but time[{i}] = {} < time[{}] = {}",
+                self.time[i],
+                i - 1,
+                self.time[i - 1]
+            ));
+        }
+        for (name, rows) in [
+            ("q", &self.q),
+            ("qd", &self.qd),
+            ("qdd", &self.qdd),
+            ("tau", &self.tau),
+        ] {
+            if rows.len() != self.time.len() {
+                return Err(format!(
+                    "trajectory.{name} has {} samples but trajectory.time has {}",
+                    rows.len(),
+                    self.time.len()
+                ));
+            }
+            if let Some((i, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != n) {
+                return Err(format!(
+                    "trajectory.{name}[{i}] has {} values but there are {n} joints in trajectory.joint_names",
+                    row.len()
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Joint positions at time `t` by cubic Hermite interpolation of (q, qd) between the
+    /// samples around `t` (exactly the sample at a sample time; clamped to the first and
+    /// last samples outside the time range). Empty for an empty trajectory.
+    pub fn q_at(&self, t: f64) -> Vec<f64> {
+        let m = self.time.len();
+        if m == 0 {
+            return Vec::new();
+        }
+        let k = self.time.partition_point(|&s| s <= t);
+        if k == 0 {
+            return self.q[0].clone();
+        }
+        if k == m {
+            return self.q[m - 1].clone();
+        }
+        let (i, j) = (k - 1, k);
+        let h = self.time[j] - self.time[i];
+        if h <= 0.0 {
+            return self.q[j].clone();
+        }
+        let s = (t - self.time[i]) / h;
+        if s == 0.0 {
+            return self.q[i].clone();
+        }
+        let (s2, s3) = (s * s, s * s * s);
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        (0..self.joint_names.len())
+            .map(|c| {
+                let (v0, v1) = (self.qd[i][c], self.qd[j][c]);
+                if v0.is_finite() && v1.is_finite() {
+                    h00 * self.q[i][c] + h10 * h * v0 + h01 * self.q[j][c] + h11 * h * v1
+                } else {
+                    (1.0 - s) * self.q[i][c] + s * self.q[j][c]
+                }
+            })
+            .collect()
+    }
+}
+
+impl ResultFile {
+    /// Builds the [`Model`] the result carries; `file` names the result file in errors.
+    pub fn build_model(&self, file: &Path) -> Result<Model, ReportError> {
+        build_model(&self.model, &format!("{} (model)", file.display())).map_err(|e| {
+            ReportError::invalid(file, format!("the model in the result is invalid: {e}"))
+        })
+    }
+}
+
+/// Reads `DIR/result.json` (or the file itself when `dir` is a `.json` file) and checks
+/// that the trajectory arrays are consistent. Errors name the file and what is wrong.
+pub fn read_result_dir(dir: impl AsRef<Path>) -> Result<ResultFile, ReportError> {
+    let dir = dir.as_ref();
+    let file: PathBuf = if dir.is_file()
+        && dir
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        dir.to_path_buf()
+    } else {
+        dir.join(RESULT_FILE)
+    };
+    let text = fs::read_to_string(&file)
+        .map_err(|e| ReportError::io(&file, "read the result file", &e))?;
+    let result: ResultFile = serde_json::from_str(&text).map_err(|e| ReportError::Parse {
+        file: file.display().to_string(),
+        message: e.to_string(),
+    })?;
+    result
+        .trajectory
+        .validate()
+        .map_err(|m| ReportError::invalid(&file, m))?;
+    Ok(result)
+}
+
+/// Writes `DIR/result.json` (pretty JSON, arrays of numbers on one line) and
+/// `DIR/trajectory.csv`, each atomically; creates `dir` if needed. Returns the paths.
+pub fn write_result_dir(
+    dir: impl AsRef<Path>,
+    result: &ResultFile,
+) -> Result<Vec<PathBuf>, ReportError> {
+    let dir = dir.as_ref();
+    let json_path = dir.join(RESULT_FILE);
+    result
+        .trajectory
+        .validate()
+        .map_err(|m| ReportError::invalid(&json_path, m))?;
+    fs::create_dir_all(dir).map_err(|e| ReportError::io(dir, "create the result directory", &e))?;
+    let mut json = to_json(result).map_err(|m| ReportError::invalid(&json_path, m))?;
+    json.push('\n');
+    write_atomically(&json_path, json.as_bytes())?;
+    let csv_path = dir.join(TRAJECTORY_FILE);
+    write_atomically(
+        &csv_path,
+        crate::export::trajectory_csv(&result.trajectory).as_bytes(),
+    )?;
+    Ok(vec![json_path, csv_path])
+}
+
+/// Serializes with the result file's layout: indented objects, arrays of scalars on
+/// one line.
+pub(crate) fn to_json<T: Serialize>(value: &T) -> Result<String, String> {
+    let mut out = Vec::new();
+    let mut ser = serde_json::Serializer::with_formatter(&mut out, ResultFormatter::default());
+    value
+        .serialize(&mut ser)
+        .map_err(|e| format!("cannot serialize: {e}"))?;
+    String::from_utf8(out).map_err(|e| format!("cannot serialize: {e}"))
+}
+
+/// Writes `bytes` to `path` so that `path` holds either its old content or all of
+/// `bytes`, never a part: the bytes go to a temporary file in the same directory,
+/// which is flushed to disk and then renamed over `path`. On failure the temporary
+/// file is removed.
+pub fn write_atomically(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), ReportError> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let path = path.as_ref();
+    let Some(name) = path.file_name() else {
+        return Err(ReportError::invalid(path, "is not a file path"));
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let written = (|| -> std::io::Result<()> {
+        let mut f = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(ReportError::io(path, "write the file", &e));
+    }
+    // Make the rename itself durable; not every platform can open a directory.
+    if let Ok(d) = fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// A JSON number that may be non-finite: `"NaN"`, `"Infinity"`, `"-Infinity"`.
+#[derive(Clone, Copy)]
+struct Num(f64);
+
+impl Serialize for Num {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let x = self.0;
+        if x.is_finite() {
+            s.serialize_f64(x)
+        } else if x.is_nan() {
+            s.serialize_str("NaN")
+        } else if x > 0.0 {
+            s.serialize_str("Infinity")
+        } else {
+            s.serialize_str("-Infinity")
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Num;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or one of \"NaN\", \"Infinity\", \"-Infinity\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Num, E> {
+                Ok(Num(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Num, E> {
+                Ok(Num(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Num, E> {
+                Ok(Num(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Num, E> {
+                match v {
+                    "NaN" => Ok(Num(f64::NAN)),
+                    "Infinity" => Ok(Num(f64::INFINITY)),
+                    "-Infinity" => Ok(Num(f64::NEG_INFINITY)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The model with its infinite limits (allowed by model files) kept through JSON.
+mod model_json {
+    use motus_model::file::ModelSpec;
+    use serde::{Deserialize, Serialize};
+
+    fn map_limits(spec: &mut ModelSpec, f: impl Fn(f64) -> f64) {
+        for j in &mut spec.joints {
+            for pair in [&mut j.limits, &mut j.torque_limits].into_iter().flatten() {
+                *pair = pair.map(&f);
+            }
+            if let Some(v) = &mut j.velocity_limit {
+                *v = f(*v);
+            }
+        }
+    }
+
+    pub fn serialize<S: serde::Serializer>(spec: &ModelSpec, s: S) -> Result<S::Ok, S::Error> {
+        let mut spec = spec.clone();
+        map_limits(&mut spec, |x| {
+            if x.is_infinite() {
+                f64::MAX.copysign(x)
+            } else {
+                x
+            }
+        });
+        spec.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<ModelSpec, D::Error> {
+        let mut spec = ModelSpec::deserialize(d)?;
+        map_limits(&mut spec, |x| {
+            if x.abs() == f64::MAX {
+                f64::INFINITY.copysign(x)
+            } else {
+                x
+            }
+        });
+        Ok(spec)
+    }
+}
+
+mod num {
+    use super::Num;
+    use serde::{Deserialize, Serialize};
+    pub fn serialize<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        Num(*x).serialize(s)
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Num::deserialize(d).map(|n| n.0)
+    }
+}
+
+mod num_vec {
+    use super::Num;
+    use serde::Deserialize;
+    pub fn serialize<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|&x| Num(x)))
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Num>::deserialize(d)?
+            .into_iter()
+            .map(|n| n.0)
+            .collect())
+    }
+}
+
+mod num_matrix {
+    use super::Num;
+    use serde::{Deserialize, Serialize};
+    struct Row<'a>(&'a [f64]);
+    impl Serialize for Row<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(self.0.iter().map(|&x| Num(x)))
+        }
+    }
+    pub fn serialize<S: serde::Serializer>(v: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|r| Row(r)))
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+        let rows = Vec::<Vec<Num>>::deserialize(d)?;
+        Ok(rows
+            .into_iter()
+            .map(|r| r.into_iter().map(|n| n.0).collect())
+            .collect())
+    }
+}
+
+/// Pretty JSON with two-space indentation in which an array whose first element is a
+/// scalar stays on one line (`[0.1, 0.2]`), so that a trajectory is one line a sample.
+#[derive(Default)]
+struct ResultFormatter {
+    depth: usize,
+    /// Per open array: `None` until its first element shows whether it is inline.
+    arrays: Vec<Option<bool>>,
+    /// An array element has begun (`Some(first)`) but nothing of it is written yet.
+    pending: Option<bool>,
+    /// Per open object: whether it has any key.
+    objects: Vec<bool>,
+}
+
+impl ResultFormatter {
+    fn indent<W: ?Sized + std::io::Write>(&self, w: &mut W, depth: usize) -> std::io::Result<()> {
+        w.write_all(b"\n")?;
+        for _ in 0..depth {
+            w.write_all(b"  ")?;
+        }
+        Ok(())
+    }
+
+    /// Writes the separator before an array element once its kind is known.
+    fn flush<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        scalar: bool,
+    ) -> std::io::Result<()> {
+        let Some(first) = self.pending.take() else {
+            return Ok(());
+        };
+        let inline = match self.arrays.last_mut() {
+            Some(slot @ None) => {
+                *slot = Some(scalar);
+                scalar
+            }
+            Some(Some(v)) => *v,
+            None => true,
+        };
+        if !first {
+            w.write_all(if inline { b", " } else { b"," })?;
+        }
+        if !inline {
+            self.indent(w, self.depth)?;
+        }
+        Ok(())
+    }
+}
+
+macro_rules! scalar_methods {
+    ($($name:ident($($arg:ident: $ty:ty),*);)*) => {
+        $(fn $name<W: ?Sized + std::io::Write>(&mut self, w: &mut W $(, $arg: $ty)*) -> std::io::Result<()> {
+            self.flush(w, true)?;
+            serde_json::ser::CompactFormatter.$name(w $(, $arg)*)
+        })*
+    };
+}
+
+impl serde_json::ser::Formatter for ResultFormatter {
+    scalar_methods! {
+        write_null();
+        write_bool(v: bool);
+        write_i8(v: i8);
+        write_i16(v: i16);
+        write_i32(v: i32);
+        write_i64(v: i64);
+        write_i128(v: i128);
+        write_u8(v: u8);
+        write_u16(v: u16);
+        write_u32(v: u32);
+        write_u64(v: u64);
+        write_u128(v: u128);
+        write_f32(v: f32);
+        write_f64(v: f64);
+        write_number_str(v: &str);
+        begin_string();
+        write_byte_array(v: &[u8]);
+    }
+
+    fn begin_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.flush(w, false)?;
+        self.depth += 1;
+        self.arrays.push(None);
+        w.write_all(b"[")
+    }
+
+    fn end_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.depth -= 1;
+        if let Some(Some(false)) = self.arrays.pop() {
+            self.indent(w, self.depth)?;
+        }
+        w.write_all(b"]")
+    }
+
+    fn begin_array_value<W: ?Sized + std::io::Write>(
+        &mut self,
+        _w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.pending = Some(first);
+        Ok(())
+    }
+
+    fn end_array_value<W: ?Sized + std::io::Write>(&mut self, _w: &mut W) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn begin_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.flush(w, false)?;
+        self.depth += 1;
+        self.objects.push(false);
+        w.write_all(b"{")
+    }
+
+    fn end_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.depth -= 1;
+        if self.objects.pop() == Some(true) {
+            self.indent(w, self.depth)?;
+        }
+        w.write_all(b"}")
+    }
+
+    fn begin_object_key<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        if let Some(has) = self.objects.last_mut() {
+            *has = true;
+        }
+        if !first {
+            w.write_all(b",")?;
+        }
+        self.indent(w, self.depth)
+    }
+
+    fn begin_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        w.write_all(b": ")
+    }
+}
