@@ -1,1 +1,926 @@
-//! derivatives
+//! Exact first and second derivatives of inverse dynamics (eq. 7 of Wang et al. 2005)
+//! and of point positions.
+//!
+//! PLACEHOLDER-DOC
+
+use crate::dynamics::{
+    forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position, Data,
+    ExternalForce,
+};
+use crate::model::{JointKind, Model};
+use crate::spatial::{c, congruence, Real, M3, V3};
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+use std::ops::{Add, AddAssign, Sub, SubAssign};
+
+/// Directions propagated per dual-number evaluation.
+pub const CHUNK: usize = 8;
+/// The dual number of the chunked forward-mode passes: `CHUNK` directions at a time.
+pub type Dual = DualSVec64<CHUNK>;
+/// The hyper-dual number of the reference Hessian: a `CHUNK x CHUNK` block at a time.
+pub type HyperDual = HyperDualSVec64<CHUNK, CHUNK>;
+
+/// Inverse dynamics and its first derivatives at one state. Matrices are n x n,
+/// row-major: `dtau_dq[i * n + k] = d tau_i / d q_k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InverseDynamicsDerivatives {
+    /// tau(q, qd, qdd), eq. (7), including gravity, stiffness and external forces.
+    pub tau: Vec<f64>,
+    /// d tau / d q (includes the stiffness K on the diagonal and the external forces).
+    pub dtau_dq: Vec<f64>,
+    /// d tau / d qd.
+    pub dtau_dqd: Vec<f64>,
+    /// d tau / d qdd = M(q) (tau is linear in qdd).
+    pub dtau_dqdd: Vec<f64>,
+}
+
+impl InverseDynamicsDerivatives {
+    fn new(n: usize) -> Self {
+        Self {
+            tau: vec![0.0; n],
+            dtau_dq: vec![0.0; n * n],
+            dtau_dqd: vec![0.0; n * n],
+            dtau_dqdd: vec![0.0; n * n],
+        }
+    }
+
+    /// Number of degrees of freedom.
+    pub fn dof(&self) -> usize {
+        self.tau.len()
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Spatial algebra in world coordinates (Plücker vectors at the world origin).
+// ---------------------------------------------------------------------------------
+
+/// A spatial motion (angular velocity, velocity of the point at the world origin) or
+/// force (moment about the world origin, force) vector in world coordinates.
+#[derive(Debug, Clone, Copy)]
+struct Sv<S> {
+    ang: V3<S>,
+    lin: V3<S>,
+}
+
+impl<S: Real> Sv<S> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Self {
+            ang: V3::zero(),
+            lin: V3::zero(),
+        }
+    }
+    #[inline(always)]
+    fn scale(&self, s: S) -> Self {
+        Self {
+            ang: self.ang.scale(s),
+            lin: self.lin.scale(s),
+        }
+    }
+    /// Motion cross product `self x m`.
+    #[inline(always)]
+    fn cross_motion(&self, m: &Self) -> Self {
+        Self {
+            ang: self.ang.cross(&m.ang),
+            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
+        }
+    }
+    /// Force cross product `self x* f`.
+    #[inline(always)]
+    fn cross_force(&self, f: &Self) -> Self {
+        Self {
+            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
+            lin: self.ang.cross(&f.lin),
+        }
+    }
+    /// Pairing of a motion and a force vector (power).
+    #[inline(always)]
+    fn dot(&self, o: &Self) -> S {
+        self.ang.dot(&o.ang) + self.lin.dot(&o.lin)
+    }
+}
+
+impl<S: Real> Add for Sv<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            ang: self.ang + o.ang,
+            lin: self.lin + o.lin,
+        }
+    }
+}
+impl<S: Real> Sub for Sv<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self {
+            ang: self.ang - o.ang,
+            lin: self.lin - o.lin,
+        }
+    }
+}
+impl<S: Real> AddAssign for Sv<S> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+impl<S: Real> SubAssign for Sv<S> {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Self) {
+        *self = *self - o;
+    }
+}
+
+/// Spatial inertia about the world origin in world axes: mass, first moment h = m c and
+/// rotational inertia about the origin.
+#[derive(Debug, Clone, Copy)]
+struct Inertia<S> {
+    mass: S,
+    h: V3<S>,
+    io: M3<S>,
+}
+
+impl<S: Real> Inertia<S> {
+    fn zero() -> Self {
+        Self {
+            mass: S::zero(),
+            h: V3::zero(),
+            io: M3::zero(),
+        }
+    }
+    /// Force = I * motion.
+    #[inline(always)]
+    fn apply(&self, m: &Sv<S>) -> Sv<S> {
+        Sv {
+            ang: self.io.mul_vec(&m.ang) + self.h.cross(&m.lin),
+            lin: m.lin.scale(self.mass) - self.h.cross(&m.ang),
+        }
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        self.mass += o.mass;
+        self.h += o.h;
+        self.io = self.io.add(&o.io);
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// The analytic passes (generic over the scalar).
+// ---------------------------------------------------------------------------------
+
+/// The coefficients of one joint for the matrix assembly, packed so that every entry
+/// is one fixed-length dot product (which the compiler vectorises).
+#[derive(Debug, Clone, Copy)]
+struct Packed<S> {
+    /// Row k of d tau/dq, d tau/dqd: [gamma, -alpha, -beta] and [beta, -2 alpha].
+    row_q: [S; 12],
+    row_qd: [S; 9],
+    /// Column i: [S_ang, w, u_ang] and [S_ang, u].
+    col_q: [S; 12],
+    col_qd: [S; 9],
+    /// S, alpha, D, Dd.
+    s: [S; 6],
+    alpha: [S; 6],
+    d: [S; 6],
+    dd: [S; 6],
+}
+
+#[inline(always)]
+fn dot<S: Real, const N: usize>(a: &[S; N], b: &[S; N]) -> S {
+    let mut r = S::zero();
+    for k in 0..N {
+        r += a[k] * b[k];
+    }
+    r
+}
+
+#[inline(always)]
+fn pack6<S: Real>(v: &Sv<S>, f: S) -> [S; 6] {
+    [
+        v.ang.0[0] * f,
+        v.ang.0[1] * f,
+        v.ang.0[2] * f,
+        v.lin.0[0] * f,
+        v.lin.0[1] * f,
+        v.lin.0[2] * f,
+    ]
+}
+
+#[inline(always)]
+fn concat<S: Real, const N: usize>(parts: &[&[S]]) -> [S; N] {
+    let mut r = [S::zero(); N];
+    let mut k = 0;
+    for p in parts {
+        r[k..k + p.len()].copy_from_slice(p);
+        k += p.len();
+    }
+    r
+}
+
+/// Per-joint quantities of the analytic derivative passes, for one scalar type.
+#[derive(Debug, Clone)]
+struct Passes<S> {
+    fk: Data<S>,
+    /// World motion subspace S_j of each joint.
+    s: Vec<Sv<S>>,
+    v: Vec<Sv<S>>,
+    a: Vec<Sv<S>>,
+    /// u_j = S_j x v_parent.
+    u: Vec<Sv<S>>,
+    /// w_j = S_j x a_parent - u_j x v_parent.
+    w: Vec<Sv<S>>,
+    /// Body, then (after the backward pass) composite inertia of the subtree.
+    inertia: Vec<Inertia<S>>,
+    /// Body, then subtree net force (inertial minus external).
+    force: Vec<Sv<S>>,
+    /// Body, then subtree sums of the non-zero blocks of the velocity-derivative
+    /// matrix B_j = v_j x* I_j - I_j v_j x + (. x* I_j v_j): upper-left block and the
+    /// linear momentum (the lower-left block is -2 [momentum]x; the right blocks vanish).
+    b11: Vec<M3<S>>,
+    momentum: Vec<V3<S>>,
+    /// Subtree sums over external forces F at world points p: (p . F) 1 - F p^T, and F.
+    ext_p: Vec<M3<S>>,
+    ext_f: Vec<V3<S>>,
+    /// alpha_j = I^c_j S_j, beta_j, gamma_j (row-i coefficients), D_j, Dd_j (column-j
+    /// forces); see the module documentation.
+    alpha: Vec<Sv<S>>,
+    beta: Vec<V3<S>>,
+    gamma: Vec<V3<S>>,
+    d: Vec<Sv<S>>,
+    dd: Vec<Sv<S>>,
+    tau: Vec<S>,
+    packed: Vec<Packed<S>>,
+    /// Weighted subtree sums of alpha, beta, gamma and the strict-ancestor sum of
+    /// lambda_i S_i (weighted gradient only).
+    sum_alpha: Vec<Sv<S>>,
+    sum_beta: Vec<V3<S>>,
+    sum_gamma: Vec<V3<S>>,
+    ancestors: Vec<Sv<S>>,
+}
+
+impl<S: Real> Passes<S> {
+    fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            fk: Data::new(model),
+            s: vec![Sv::zero(); n],
+            v: vec![Sv::zero(); n],
+            a: vec![Sv::zero(); n],
+            u: vec![Sv::zero(); n],
+            w: vec![Sv::zero(); n],
+            inertia: vec![Inertia::zero(); n],
+            force: vec![Sv::zero(); n],
+            b11: vec![M3::zero(); n],
+            momentum: vec![V3::zero(); n],
+            ext_p: vec![M3::zero(); n],
+            ext_f: vec![V3::zero(); n],
+            alpha: vec![Sv::zero(); n],
+            beta: vec![V3::zero(); n],
+            gamma: vec![V3::zero(); n],
+            d: vec![Sv::zero(); n],
+            dd: vec![Sv::zero(); n],
+            tau: vec![S::zero(); n],
+            packed: vec![
+                Packed {
+                    row_q: [S::zero(); 12],
+                    row_qd: [S::zero(); 9],
+                    col_q: [S::zero(); 12],
+                    col_qd: [S::zero(); 9],
+                    s: [S::zero(); 6],
+                    alpha: [S::zero(); 6],
+                    d: [S::zero(); 6],
+                    dd: [S::zero(); 6],
+                };
+                n
+            ],
+            sum_alpha: vec![Sv::zero(); n],
+            sum_beta: vec![V3::zero(); n],
+            sum_gamma: vec![V3::zero(); n],
+            ancestors: vec![Sv::zero(); n],
+        }
+    }
+
+    /// Forward and backward passes: tau and the per-joint coefficients.
+    fn run(&mut self, model: &Model, q: &[S], qd: &[S], qdd: &[S], external: &[ExternalForce]) {
+        let n = model.dof();
+        assert!(
+            q.len() == n && qd.len() == n && qdd.len() == n,
+            "state vectors must have length {n}"
+        );
+        forward_kinematics(model, &mut self.fk, q);
+        let minus_g = -V3::<S>::from_f64(model.gravity);
+        for (j, joint) in model.joints.iter().enumerate() {
+            let (z, o, vp, ap) = match joint.parent {
+                None => (
+                    V3::from_f64([0.0, 0.0, 1.0]),
+                    V3::zero(),
+                    Sv::zero(),
+                    Sv {
+                        ang: V3::zero(),
+                        lin: minus_g,
+                    },
+                ),
+                Some(p) => (
+                    self.fk.world_rotation[p].col(2),
+                    self.fk.world_translation[p],
+                    self.v[p],
+                    self.a[p],
+                ),
+            };
+            let s = match joint.kind {
+                JointKind::Revolute => Sv {
+                    ang: z,
+                    lin: o.cross(&z),
+                },
+                JointKind::Prismatic => Sv {
+                    ang: V3::zero(),
+                    lin: z,
+                },
+            };
+            let v = vp + s.scale(qd[j]);
+            let a = ap + s.scale(qdd[j]) + v.cross_motion(&s).scale(qd[j]);
+            let u = s.cross_motion(&vp);
+            self.w[j] = s.cross_motion(&ap) - u.cross_motion(&vp);
+            self.s[j] = s;
+            self.v[j] = v;
+            self.a[j] = a;
+            self.u[j] = u;
+            self.ext_p[j] = M3::zero();
+            self.ext_f[j] = V3::zero();
+            let link = &model.links[j];
+            if link.mass == 0.0 && link.inertia == [[0.0; 3]; 3] {
+                self.inertia[j] = Inertia::zero();
+                self.force[j] = Sv::zero();
+                self.b11[j] = M3::zero();
+                self.momentum[j] = V3::zero();
+                continue;
+            }
+            let rot = &self.fk.world_rotation[j];
+            let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
+            let mass = c::<S>(link.mass);
+            // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
+            let mut io = congruence(rot, &M3::from_f64(link.inertia));
+            let cc = com.dot(&com);
+            for r in 0..3 {
+                io.0[r][r] += mass * cc;
+                for col in 0..3 {
+                    io.0[r][col] -= mass * com.0[r] * com.0[col];
+                }
+            }
+            let h = com.scale(mass);
+            let inertia = Inertia { mass, h, io };
+            let hm = inertia.apply(&v);
+            self.force[j] = inertia.apply(&a) + v.cross_force(&hm);
+            // B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n the
+            // angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
+            let (w, vl) = (&v.ang, &v.lin);
+            let cols = [
+                w.cross(&io.col(0)),
+                w.cross(&io.col(1)),
+                w.cross(&io.col(2)),
+            ];
+            let vh = vl.dot(&h) * 2.0;
+            let n_x = M3::skew(&hm.ang);
+            let mut b11 = M3::zero();
+            for r in 0..3 {
+                for col in 0..3 {
+                    b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
+                        - h.0[r] * vl.0[col]
+                        - vl.0[r] * h.0[col]
+                        - n_x.0[r][col];
+                }
+                b11.0[r][r] += vh;
+            }
+            self.b11[j] = b11;
+            self.momentum[j] = hm.lin;
+            self.inertia[j] = inertia;
+        }
+        for e in external {
+            let k = e.link;
+            let p = point_position(&self.fk, k, &e.point);
+            let f = V3::<S>::from_f64(e.force);
+            self.force[k] -= Sv {
+                ang: p.cross(&f),
+                lin: f,
+            };
+            let pf = p.dot(&f);
+            let ep = &mut self.ext_p[k];
+            for r in 0..3 {
+                ep.0[r][r] += pf;
+                for col in 0..3 {
+                    ep.0[r][col] -= p.0[col] * e.force[r];
+                }
+            }
+            self.ext_f[k] += f;
+        }
+        let two = c::<S>(2.0);
+        for j in (0..n).rev() {
+            let joint = &model.joints[j];
+            let s = self.s[j];
+            let f = self.force[j];
+            self.tau[j] = s.dot(&f);
+            if joint.stiffness != 0.0 {
+                self.tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+            }
+            let ic = self.inertia[j];
+            let b11 = self.b11[j];
+            let hf = self.momentum[j];
+            let ep = self.ext_p[j];
+            let ef = self.ext_f[j];
+            let u = self.u[j];
+            self.alpha[j] = ic.apply(&s);
+            self.beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(&hf).scale(two);
+            self.gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
+            let ext_s = Sv {
+                ang: ep.mul_vec(&s.ang),
+                lin: s.ang.cross(&ef),
+            };
+            let b_u = Sv {
+                ang: b11.mul_vec(&u.ang),
+                lin: u.ang.cross(&hf).scale(two),
+            };
+            let b_s = Sv {
+                ang: b11.mul_vec(&s.ang),
+                lin: s.ang.cross(&hf).scale(two),
+            };
+            self.d[j] = s.cross_force(&f) + ext_s - ic.apply(&self.w[j]) - b_u;
+            self.dd[j] = b_s - ic.apply(&u).scale(two);
+            if let Some(p) = joint.parent {
+                self.inertia[p].add(&ic);
+                self.force[p] += f;
+                self.b11[p] = self.b11[p].add(&b11);
+                self.momentum[p] += hf;
+                self.ext_p[p] = self.ext_p[p].add(&ep);
+                self.ext_f[p] += ef;
+            }
+        }
+    }
+
+    /// The full n x n matrices d tau/dq, d tau/dqd and M from the coefficients of [`run`].
+    fn assemble(&mut self, model: &Model, dq: &mut [S], dqd: &mut [S], m: &mut [S]) {
+        let n = model.dof();
+        for x in [&mut *dq, &mut *dqd, &mut *m] {
+            x[..n * n].iter_mut().for_each(|v| *v = S::zero());
+        }
+        let one = S::one();
+        let m2 = c::<S>(-2.0);
+        for j in 0..n {
+            let alpha = pack6(&self.alpha[j], one);
+            let malpha = pack6(&self.alpha[j], -one);
+            let m2alpha = pack6(&self.alpha[j], m2);
+            let (beta, gamma) = (&self.beta[j].0, &self.gamma[j].0);
+            let mbeta = self.beta[j].scale(-one).0;
+            let s = pack6(&self.s[j], one);
+            let w = pack6(&self.w[j], one);
+            let u = pack6(&self.u[j], one);
+            self.packed[j] = Packed {
+                row_q: concat(&[gamma, &malpha, &mbeta]),
+                row_qd: concat(&[beta, &m2alpha]),
+                col_q: concat(&[&s[..3], &w, &u[..3]]),
+                col_qd: concat(&[&s[..3], &u]),
+                s,
+                alpha,
+                d: pack6(&self.d[j], one),
+                dd: pack6(&self.dd[j], one),
+            };
+        }
+        for k in 0..n {
+            let pk = &self.packed[k];
+            let mut i = k;
+            loop {
+                let pi = &self.packed[i];
+                // Row k, column i (i an ancestor of k or k itself).
+                dq[k * n + i] = dot(&pk.row_q, &pi.col_q);
+                dqd[k * n + i] = dot(&pk.row_qd, &pi.col_qd);
+                let mki = dot(&pk.alpha, &pi.s);
+                m[k * n + i] = mki;
+                if i != k {
+                    // Row i, column k (k a descendant of i).
+                    dq[i * n + k] = dot(&pi.s, &pk.d);
+                    dqd[i * n + k] = dot(&pi.s, &pk.dd);
+                    m[i * n + k] = mki;
+                }
+                match model.joints[i].parent {
+                    Some(p) => i = p,
+                    None => break,
+                }
+            }
+            let stiffness = model.joints[k].stiffness;
+            if stiffness != 0.0 {
+                dq[k * n + k] += stiffness;
+            }
+        }
+    }
+
+    /// The gradient of lambda^T tau with respect to (q, qd, qdd), length 3n, in O(n).
+    fn weighted_gradient(&mut self, model: &Model, lambda: &[f64], g: &mut [S]) {
+        let n = model.dof();
+        assert_eq!(lambda.len(), n, "lambda must have length {n}");
+        for j in 0..n {
+            self.sum_alpha[j] = Sv::zero();
+            self.sum_beta[j] = V3::zero();
+            self.sum_gamma[j] = V3::zero();
+        }
+        for j in (0..n).rev() {
+            let l = c::<S>(lambda[j]);
+            self.sum_alpha[j] += self.alpha[j].scale(l);
+            self.sum_beta[j] += self.beta[j].scale(l);
+            self.sum_gamma[j] += self.gamma[j].scale(l);
+            if let Some(p) = model.joints[j].parent {
+                let (sa, sb, sg) = (self.sum_alpha[j], self.sum_beta[j], self.sum_gamma[j]);
+                self.sum_alpha[p] += sa;
+                self.sum_beta[p] += sb;
+                self.sum_gamma[p] += sg;
+            }
+        }
+        let two = c::<S>(2.0);
+        for (k, joint) in model.joints.iter().enumerate() {
+            let anc = match joint.parent {
+                None => Sv::zero(),
+                Some(p) => self.ancestors[p] + self.s[p].scale(c(lambda[p])),
+            };
+            self.ancestors[k] = anc;
+            let s = &self.s[k];
+            let (sa, sb, sg) = (&self.sum_alpha[k], &self.sum_beta[k], &self.sum_gamma[k]);
+            let mut gq =
+                sg.dot(&s.ang) - sa.dot(&self.w[k]) - sb.dot(&self.u[k].ang) + anc.dot(&self.d[k]);
+            if joint.stiffness != 0.0 {
+                gq += joint.stiffness * lambda[k];
+            }
+            g[k] = gq;
+            g[n + k] = sb.dot(&s.ang) - sa.dot(&self.u[k]) * two + anc.dot(&self.dd[k]);
+            g[2 * n + k] = sa.dot(s) + anc.dot(&self.alpha[k]);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Workspace and public API.
+// ---------------------------------------------------------------------------------
+
+/// Workspace of the hyper-dual reference Hessian, allocated on its first use.
+#[derive(Debug, Clone)]
+struct HyperWorkspace {
+    data: Data<HyperDual>,
+    q: Vec<HyperDual>,
+    qd: Vec<HyperDual>,
+    qdd: Vec<HyperDual>,
+}
+
+/// Everything the derivative functions need, preallocated for one model: no function
+/// of this module allocates after [`DerivativeWorkspace::new`] (except the reference
+/// [`inverse_dynamics_weighted_hessian_hyperdual`], once, on its first call).
+/// One per thread.
+#[derive(Debug, Clone)]
+pub struct DerivativeWorkspace {
+    n: usize,
+    real: Passes<f64>,
+    dual: Passes<Dual>,
+    result: InverseDynamicsDerivatives,
+    data: Data<f64>,
+    ad_data: Data<Dual>,
+    ad_q: Vec<Dual>,
+    ad_qd: Vec<Dual>,
+    ad_qdd: Vec<Dual>,
+    ad_out: Vec<Dual>,
+    hyper: Option<Box<HyperWorkspace>>,
+}
+
+impl DerivativeWorkspace {
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        let zero = Dual::from(0.0);
+        Self {
+            n,
+            real: Passes::new(model),
+            dual: Passes::new(model),
+            result: InverseDynamicsDerivatives::new(n),
+            data: Data::new(model),
+            ad_data: Data::new(model),
+            ad_q: vec![zero; n],
+            ad_qd: vec![zero; n],
+            ad_qdd: vec![zero; n],
+            ad_out: vec![zero; 3 * n],
+            hyper: None,
+        }
+    }
+
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
+    /// The result of the last [`inverse_dynamics_derivatives`] (or `_ad`) call.
+    pub fn result(&self) -> &InverseDynamicsDerivatives {
+        &self.result
+    }
+}
+
+/// `value` as a dual number whose derivative is the unit vector of direction
+/// `index - start` if that lies in the current chunk, zero otherwise.
+#[inline]
+fn seed(value: f64, index: usize, start: usize) -> Dual {
+    if (start..start + CHUNK).contains(&index) {
+        Dual::new(
+            value,
+            Derivative::derivative_generic(Const::<CHUNK>, U1, index - start),
+        )
+    } else {
+        Dual::from(value)
+    }
+}
+
+/// Component `k` of the derivative part.
+#[inline]
+fn eps(x: &Dual, k: usize) -> f64 {
+    x.eps.0.as_ref().map_or(0.0, |e| e[k])
+}
+
+/// Inverse dynamics and its exact first derivatives with respect to q, qd and qdd, by
+/// the analytic algorithm of the module documentation (O(n d) for depth d).
+///
+/// Panics if a state vector does not have length `model.dof()`.
+pub fn inverse_dynamics_derivatives<'a>(
+    model: &Model,
+    ws: &'a mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+) -> &'a InverseDynamicsDerivatives {
+    ws.real.run(model, q, qd, qdd, external);
+    let r = &mut ws.result;
+    r.tau.copy_from_slice(&ws.real.tau);
+    ws.real
+        .assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
+    &ws.result
+}
+
+/// The same as [`inverse_dynamics_derivatives`], computed instead by forward-mode
+/// automatic differentiation of the generic RNEA ([`inverse_dynamics`]) with
+/// [`Dual`] numbers, `CHUNK` of the 2n directions (q, qd) per pass, and d tau/d qdd =
+/// M(q) from the CRBA. An independent reference (and slower: see the module
+/// documentation).
+pub fn inverse_dynamics_derivatives_ad<'a>(
+    model: &Model,
+    ws: &'a mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+) -> &'a InverseDynamicsDerivatives {
+    let n = ws.n;
+    assert!(
+        q.len() == n && qd.len() == n && qdd.len() == n,
+        "state vectors must have length {n}"
+    );
+    let r = &mut ws.result;
+    for start in (0..2 * n).step_by(CHUNK) {
+        for i in 0..n {
+            ws.ad_q[i] = seed(q[i], i, start);
+            ws.ad_qd[i] = seed(qd[i], n + i, start);
+            ws.ad_qdd[i] = Dual::from(qdd[i]);
+        }
+        let tau = inverse_dynamics(
+            model,
+            &mut ws.ad_data,
+            &ws.ad_q,
+            &ws.ad_qd,
+            &ws.ad_qdd,
+            external,
+        );
+        let end = (start + CHUNK).min(2 * n);
+        for (i, t) in tau.iter().enumerate() {
+            r.tau[i] = t.re;
+            for col in start..end {
+                let d = eps(t, col - start);
+                if col < n {
+                    r.dtau_dq[i * n + col] = d;
+                } else {
+                    r.dtau_dqd[i * n + col - n] = d;
+                }
+            }
+        }
+    }
+    r.dtau_dqdd
+        .copy_from_slice(mass_matrix(model, &mut ws.data, q));
+    &ws.result
+}
+
+/// The gradient of lambda^T tau(q, qd, qdd) with respect to (q, qd, qdd): writes
+/// `out[0..n] = lambda^T dtau/dq`, `out[n..2n] = lambda^T dtau/dqd`,
+/// `out[2n..3n] = M(q) lambda`. O(n): it never forms the matrices.
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_gradient(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    out: &mut [f64],
+) {
+    assert_eq!(out.len(), 3 * ws.n, "out must have length 3n");
+    ws.real.run(model, q, qd, qdd, external);
+    ws.real.weighted_gradient(model, lambda, out);
+}
+
+/// The exact Hessian of lambda^T tau(q, qd, qdd) with respect to x = (q, qd, qdd):
+/// `out` is 3n x 3n, row-major, symmetric. The qdd-qdd and qd-qdd blocks are zero
+/// (tau is linear in qdd and M does not depend on qd).
+///
+/// Method: forward-mode differentiation ([`Dual`], `CHUNK` directions per pass) of
+/// the O(n) analytic weighted gradient ([`inverse_dynamics_weighted_gradient`]) along
+/// the 2n directions (q, qd); the qdd columns follow by symmetry. Each block of the
+/// result is then symmetrised (the two mixed partials agree to rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_hessian(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    out: &mut [f64],
+) {
+    let n = ws.n;
+    let nv = 3 * n;
+    assert!(
+        q.len() == n && qd.len() == n && qdd.len() == n,
+        "state vectors must have length {n}"
+    );
+    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
+    for start in (0..2 * n).step_by(CHUNK) {
+        for i in 0..n {
+            ws.ad_q[i] = seed(q[i], i, start);
+            ws.ad_qd[i] = seed(qd[i], n + i, start);
+            ws.ad_qdd[i] = Dual::from(qdd[i]);
+        }
+        ws.dual
+            .run(model, &ws.ad_q, &ws.ad_qd, &ws.ad_qdd, external);
+        ws.dual.weighted_gradient(model, lambda, &mut ws.ad_out);
+        let end = (start + CHUNK).min(2 * n);
+        for (r, g) in ws.ad_out.iter().enumerate() {
+            for col in start..end {
+                out[r * nv + col] = eps(g, col - start);
+            }
+        }
+    }
+    let nd = 2 * n;
+    for r in 0..nd {
+        for col in r + 1..nd {
+            let v = 0.5 * (out[r * nv + col] + out[col * nv + r]);
+            out[r * nv + col] = v;
+            out[col * nv + r] = v;
+        }
+        for l in nd..nv {
+            out[r * nv + l] = out[l * nv + r];
+        }
+    }
+    for r in nd..nv {
+        out[r * nv + nd..r * nv + nv]
+            .iter_mut()
+            .for_each(|v| *v = 0.0);
+    }
+}
+
+/// Reference for [`inverse_dynamics_weighted_hessian`]: the same Hessian by hyper-dual
+/// numbers ([`HyperDual`], one `CHUNK x CHUNK` block of second derivatives per pass)
+/// through the generic RNEA, over all 3n variables and every block of the upper
+/// triangle. Independent of the analytic derivatives but far slower (see the module
+/// documentation); meant for tests and checks.
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_hessian_hyperdual(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    out: &mut [f64],
+) {
+    let n = ws.n;
+    let nv = 3 * n;
+    assert!(
+        q.len() == n && qd.len() == n && qdd.len() == n,
+        "state vectors must have length {n}"
+    );
+    assert_eq!(lambda.len(), n, "lambda must have length {n}");
+    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
+    let hw = ws.hyper.get_or_insert_with(|| {
+        let zero = HyperDual::from(0.0);
+        Box::new(HyperWorkspace {
+            data: Data::new(model),
+            q: vec![zero; n],
+            qd: vec![zero; n],
+            qdd: vec![zero; n],
+        })
+    });
+    let x = |v: usize| match v / n {
+        0 => q[v],
+        1 => qd[v - n],
+        _ => qdd[v - 2 * n],
+    };
+    for a in (0..nv).step_by(CHUNK) {
+        let a_end = (a + CHUNK).min(nv);
+        for b in (a..nv).step_by(CHUNK) {
+            let b_end = (b + CHUNK).min(nv);
+            for v in 0..nv {
+                let mut d = HyperDual::from_re(x(v));
+                if (a..a_end).contains(&v) {
+                    d = d.derivative1(v - a);
+                }
+                if (b..b_end).contains(&v) {
+                    d = d.derivative2(v - b);
+                }
+                match v / n {
+                    0 => hw.q[v] = d,
+                    1 => hw.qd[v - n] = d,
+                    _ => hw.qdd[v - 2 * n] = d,
+                }
+            }
+            let tau = inverse_dynamics(model, &mut hw.data, &hw.q, &hw.qd, &hw.qdd, external);
+            let mut y = HyperDual::from(0.0);
+            for (t, &l) in tau.iter().zip(lambda) {
+                y += *t * l;
+            }
+            for r in a..a_end {
+                for col in b..b_end {
+                    let h = y.eps1eps2.0.as_ref().map_or(0.0, |e| e[(r - a, col - b)]);
+                    out[r * nv + col] = h;
+                    out[col * nv + r] = h;
+                }
+            }
+        }
+    }
+}
+
+/// Translational Jacobian (3 x n, row-major) of the world position of a point fixed on
+/// `link`, by forward-mode differentiation of [`forward_kinematics`] and
+/// [`point_position`]: an independent check of the analytic [`point_jacobian`].
+pub fn point_jacobian_ad(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    link: usize,
+    point: &[f64; 3],
+    jacobian: &mut [f64],
+) {
+    let n = ws.n;
+    assert_eq!(q.len(), n, "q must have length {n}");
+    for start in (0..n).step_by(CHUNK) {
+        for i in 0..n {
+            ws.ad_q[i] = seed(q[i], i, start);
+        }
+        forward_kinematics(model, &mut ws.ad_data, &ws.ad_q);
+        let x = point_position(&ws.ad_data, link, point);
+        for (r, xr) in x.0.iter().enumerate() {
+            for col in start..(start + CHUNK).min(n) {
+                jacobian[r * n + col] = eps(xr, col - start);
+            }
+        }
+    }
+}
+
+/// The Hessian (n x n, row-major, symmetric) of `weights . x(q)`, x the world position
+/// of a point fixed on `link`: forward-mode differentiation of the analytic
+/// [`point_jacobian`].
+pub fn point_weighted_hessian(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    link: usize,
+    point: &[f64; 3],
+    weights: &[f64; 3],
+    out: &mut [f64],
+) {
+    let n = ws.n;
+    assert_eq!(q.len(), n, "q must have length {n}");
+    assert_eq!(out.len(), n * n, "out must have length n^2");
+    for start in (0..n).step_by(CHUNK) {
+        for i in 0..n {
+            ws.ad_q[i] = seed(q[i], i, start);
+        }
+        forward_kinematics(model, &mut ws.ad_data, &ws.ad_q);
+        point_jacobian(model, &ws.ad_data, link, point, &mut ws.ad_out);
+        for k in 0..n {
+            let g = ws.ad_out[k] * weights[0]
+                + ws.ad_out[n + k] * weights[1]
+                + ws.ad_out[2 * n + k] * weights[2];
+            for col in start..(start + CHUNK).min(n) {
+                out[k * n + col] = eps(&g, col - start);
+            }
+        }
+    }
+    for r in 0..n {
+        for col in r + 1..n {
+            let v = 0.5 * (out[r * n + col] + out[col * n + r]);
+            out[r * n + col] = v;
+            out[col * n + r] = v;
+        }
+    }
+}

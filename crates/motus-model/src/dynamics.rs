@@ -56,7 +56,7 @@ impl<S: Real> SpatialInertia<S> {
     }
 
     /// The same inertia seen from the parent frame, given the child's rotation and origin.
-    fn to_parent(&self, rot: &M3<S>, pos: &V3<S>) -> Self {
+    fn in_parent(&self, rot: &M3<S>, pos: &V3<S>) -> Self {
         let h = rot.mul_vec(&self.first_moment);
         let p = M3::skew(pos);
         let hx = M3::skew(&h);
@@ -382,7 +382,7 @@ pub fn mass_matrix<'a, S: Real>(model: &Model, data: &'a mut Data<S>, q: &[S]) -
     data.mass_matrix.iter_mut().for_each(|m| *m = S::zero());
     for j in (0..n).rev() {
         if let Some(p) = model.joints[j].parent {
-            let child = data.composite[j].to_parent(&data.rotation[j], &data.translation[j]);
+            let child = data.composite[j].in_parent(&data.rotation[j], &data.translation[j]);
             data.composite[p].add(&child);
         }
     }

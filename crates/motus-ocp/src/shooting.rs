@@ -58,8 +58,7 @@ impl ShootingBlock {
         let mut qd: Vec<S> = p.qd0.iter().map(|&v| c(v)).collect();
         let tau_at = |i: usize, j: usize| x[self.tau_offset + i * n + j];
         let mut tau = vec![S::zero(); n];
-        let mut k = vec![[S::zero(); 4]; 0];
-        k.resize(2 * n, [S::zero(); 4]);
+        let mut k = vec![[S::zero(); 4]; 2 * n];
         let mut qs = vec![S::zero(); n];
         let mut qds = vec![S::zero(); n];
         for j in 0..n {

@@ -32,8 +32,7 @@
 //! Hence: the head of the BVH joint of DH joint k is the origin of its parent frame,
 //! the origin of frame(k) is the head of each BVH child of joint k (or `_slide`) and
 //! of its end site, `<k>_end` joint or point joint at the origin, and the head of a
-//! point joint is the point.
-//! Rotations and offsets compose exactly like the DH transforms, so a player that uses
+//! point joint is the point. Rotations and offsets compose exactly like the DH transforms, so a player that uses
 //! the standard BVH convention (local transform = Translate(OFFSET + positions) then
 //! the rotation channels in the listed order, each about the parent's axes) puts every
 //! node where motus forward kinematics puts it.

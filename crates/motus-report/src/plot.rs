@@ -9,7 +9,9 @@
 //!   (x-y) orthographic views at one common scale.
 //!
 //! Text is drawn with DejaVu Sans embedded in the program (crate `dejavu`), so no
-//! system font is needed.
+//! system font is needed. DejaVu fonts are under the Bitstream Vera licence (DejaVu
+//! changes in the public domain): free to use and redistribute, with its copyright
+//! notice kept in copies of the font software.
 
 use crate::kinematics::{finite, is_planar, joint_columns, sample_poses, Pose, V3};
 use crate::result::{write_atomically, ResultFile};

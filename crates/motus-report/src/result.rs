@@ -5,7 +5,9 @@
 //! Numbers that are not finite (a failed solve may report a NaN objective or an
 //! infinite constraint violation) cannot be JSON numbers; they are written as the
 //! strings `"NaN"`, `"Infinity"` and `"-Infinity"` and read back as such, so every
-//! result that can be written can be read.
+//! result that can be written can be read. Finite numbers are written in their
+//! shortest form that reads back to the same `f64` (and read back exactly), so writing
+//! then reading gives an equal [`ResultFile`]; the same input gives byte-identical files.
 
 use crate::ReportError;
 use motus_model::file::{build_model, ModelSpec};

@@ -1,0 +1,153 @@
+//! Problems with known answers and exact-derivative checks.
+
+mod common;
+
+use common::{pairs, problem};
+use motus_ocp::task::build_problem;
+use motus_ocp::{solve_problem, DiscretizationKind, Formulation, TaskSpec, Transcription};
+use motus_solve::{check_derivatives, CheckOptions, PounceSolver, SolverOptions};
+
+/// A unit mass on a prismatic joint, |F| <= 1, rest to rest over a distance of 1:
+/// bang-bang with the switch at T/2 and T* = 2 s.
+const SLIDER_MODEL: &str = r#"
+name = "slider"
+gravity = [0.0, 0.0, 0.0]
+[[joints]]
+name = "x"
+type = "prismatic"
+torque_limits = [-1.0, 1.0]
+link = { mass = 1.0, inertia = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] }
+"#;
+
+fn slider_task(formulation: &str, discretization: &str) -> motus_ocp::Problem {
+    let dir = std::env::temp_dir().join(format!("motus-slider-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("slider.toml"), SLIDER_MODEL).unwrap();
+    let task = format!(
+        r#"
+model = "slider.toml"
+[time]
+lower = 0.5
+upper = 5.0
+guess = 1.5
+[initial]
+q = [0.0]
+[final]
+q = [1.0]
+qd = [0.0]
+[[objective]]
+term = "time"
+[method]
+formulation = "{formulation}"
+discretization = "{discretization}"
+intervals = 40
+control_points = 23
+"#
+    );
+    let spec: TaskSpec = toml::from_str(&task).unwrap();
+    build_problem(&spec, "slider-task.toml", &dir).unwrap()
+}
+
+#[test]
+fn double_integrator_minimum_time_is_bang_bang_with_the_known_switch() {
+    for (f, d) in [
+        ("di", "cd"),
+        ("dc", "cd"),
+        ("dc", "hermite"),
+        ("di", "hermite"),
+        ("sve", "cd"),
+    ] {
+        let p = slider_task(f, d);
+        let (o, _) = solve_problem(
+            p,
+            &PounceSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(
+            o.solution.status.is_success(),
+            "{f}-{d}: {:?}",
+            o.solution.status
+        );
+        assert!(
+            (o.final_time - 2.0).abs() < 2e-2,
+            "{f}-{d}: T = {}",
+            o.final_time
+        );
+        let tr = &o.trajectory;
+        // Force +1 before T/2, -1 after (away from the switch).
+        for (t, tau) in tr.time.iter().zip(&tr.tau) {
+            let s = t / o.final_time;
+            if s < 0.4 {
+                assert!(tau[0] > 0.9, "{f}-{d}: tau({t}) = {}", tau[0]);
+            } else if s > 0.6 {
+                assert!(tau[0] < -0.9, "{f}-{d}: tau({t}) = {}", tau[0]);
+            }
+        }
+        // Peak speed at the switch: v = T/2 * 1 = 1 m/s.
+        let vmax = tr.qd.iter().map(|v| v[0]).fold(0.0f64, f64::max);
+        assert!((vmax - 1.0).abs() < 0.05, "{f}-{d}: peak speed {vmax}");
+    }
+}
+
+/// Deterministic pseudo-random perturbation so no derivative vanishes by symmetry.
+fn perturbed(x: &[f64]) -> Vec<f64> {
+    x.iter()
+        .enumerate()
+        .map(|(i, v)| v + 1e-2 * ((i as f64 * 0.618_033_988_7).fract() - 0.5))
+        .collect()
+}
+
+#[test]
+fn exact_jacobians_and_hessians_match_finite_differences_for_every_pair() {
+    for case in ["2", "3r"] {
+        for (f, d) in pairs() {
+            let mut p = problem(case, f, d, Some(8));
+            p.method.control_points = Some(7);
+            let mut nlp = Transcription::new(p).unwrap();
+            let x = perturbed(nlp.initial_guess());
+            let options = CheckOptions {
+                hessian: nlp.has_exact_hessian(),
+                ..Default::default()
+            };
+            let report = check_derivatives(&mut nlp, &x, &options).unwrap();
+            assert!(report.jacobian.compared > 0);
+            assert!(report.passes(1e-5), "case {case} {f:?} {d:?}: {report:?}");
+            if f != Formulation::StateElimination {
+                assert!(
+                    report.hessian.is_some(),
+                    "{f:?} {d:?} should have an exact Hessian"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn results_are_deterministic() {
+    let run = || {
+        let p = problem(
+            "2",
+            Formulation::DirectCollocation,
+            DiscretizationKind::BSpline,
+            Some(30),
+        );
+        let (o, _) = solve_problem(
+            p,
+            &PounceSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+        o.solution.x
+    };
+    let a = run();
+    let b = run();
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+}

@@ -1,0 +1,66 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Outcome, Problem};
+use motus_solve::{PounceSolver, SolverOptions};
+use std::path::PathBuf;
+
+pub fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name)
+}
+
+pub fn reference_json(name: &str) -> serde_json::Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference")
+        .join(name);
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("reference JSON")
+}
+
+pub fn problem(
+    case: &str,
+    f: Formulation,
+    d: DiscretizationKind,
+    intervals: Option<usize>,
+) -> Problem {
+    let (_, mut p) =
+        load_task(&example(&format!("arm/case{case}.toml"))).expect("example task loads");
+    p.method.formulation = f;
+    p.method.discretization = d;
+    if let Some(n) = intervals {
+        p.method.intervals = n;
+    }
+    p
+}
+
+pub fn solve(p: Problem) -> Outcome {
+    let (o, _) = solve_problem(
+        p,
+        &PounceSolver,
+        &SolverOptions::default(),
+        None,
+        &mut |_| {},
+    )
+    .expect("transcription");
+    o
+}
+
+/// Every pair of Table 4, plus Chebyshev with dc and di.
+pub fn pairs() -> Vec<(Formulation, DiscretizationKind)> {
+    use DiscretizationKind::*;
+    use Formulation::*;
+    vec![
+        (StateElimination, CentralDifference),
+        (DirectCollocation, CentralDifference),
+        (DirectCollocation, Hermite),
+        (DirectCollocation, BSpline),
+        (DirectCollocation, Chebyshev),
+        (DifferentialInclusion, CentralDifference),
+        (DifferentialInclusion, Hermite),
+        (DifferentialInclusion, BSpline),
+        (DifferentialInclusion, Chebyshev),
+    ]
+}
