@@ -4,19 +4,20 @@
 //! Every nonlinear piece of a transcription is a function `y = f(x_local)` of a few NLP
 //! variables, written once, generic over the scalar. Jacobians are computed in chunks
 //! of [`WIDTH`] directions with `DualSVec64<WIDTH>`; the Hessian of a weighted sum
-//! `sum_r w_r y_r` with `HyperDualSVec64<1, WIDTH>` (one row direction times a chunk of
-//! column directions), lower triangle only: about L^2 / (2 WIDTH) evaluations for L
-//! local variables.
+//! `sum_r w_r y_r` with scalar hyper-dual numbers (`HyperDual64`), one evaluation per
+//! entry of the lower triangle: L (L + 1) / 2 evaluations for L local variables. The
+//! scalar type keeps every operation a handful of flops; measured on the two-link arm it
+//! is ~10x faster per entry than vector hyper-duals (`HyperDualSVec64<8, 8>`).
 
 use motus_model::{Data, Model, Real};
 use nalgebra::{Const, U1};
-use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+use num_dual::{Derivative, DualSVec64, HyperDual64};
 
 /// Directions propagated per evaluation.
 pub const WIDTH: usize = 8;
 
 pub type D1 = DualSVec64<WIDTH>;
-pub type D2 = HyperDualSVec64<1, WIDTH>;
+pub type D2 = HyperDual64;
 
 /// Per-scalar scratch space for local functions: a dynamics workspace and a few
 /// vectors, sized once for the model.
@@ -121,33 +122,22 @@ pub fn weighted_hessian<F: LocalFunction>(
     }
     buf.x2.resize(ni, D2::from(0.0));
     buf.y2.resize(no, D2::from(0.0));
+    for (xm, &v) in buf.x2.iter_mut().zip(x) {
+        *xm = D2::from_re(v);
+    }
+    // One evaluation per entry (i, j), j <= i, with eps1 on x_i and eps2 on x_j.
     for i in 0..ni {
-        let mut start = 0;
-        while start <= i {
-            let end = (start + WIDTH).min(i + 1);
-            for (m, (xm, &v)) in buf.x2.iter_mut().zip(x).enumerate() {
-                let mut d = D2::from_re(v);
-                if m == i {
-                    d = d.derivative1(0);
-                }
-                if (start..end).contains(&m) {
-                    d = d.derivative2(m - start);
-                }
-                *xm = d;
-            }
+        buf.x2[i].eps1 = 1.0;
+        for j in 0..=i {
+            buf.x2[j].eps2 = 1.0;
             f.eval(&buf.x2, &mut buf.y2, scratch);
-            let base = i * (i + 1) / 2;
+            let mut h = 0.0;
             for (y, &w) in buf.y2.iter().zip(weights) {
-                if w == 0.0 {
-                    continue;
-                }
-                if let Some(e) = &y.eps1eps2.0 {
-                    for j in start..end {
-                        hess[base + j] += w * e[(0, j - start)];
-                    }
-                }
+                h += w * y.eps1eps2;
             }
-            start = end;
+            hess[i * (i + 1) / 2 + j] += h;
+            buf.x2[j].eps2 = 0.0;
         }
+        buf.x2[i].eps1 = 0.0;
     }
 }

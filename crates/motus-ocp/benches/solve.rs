@@ -1,0 +1,149 @@
+//! Solve times of the paper's arm cases (Tables 4 and 5) and the cost of one NLP
+//! evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
+//! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
+//! the per-evaluation costs.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Transcription};
+use motus_solve::{Nlp, PounceSolver, SolverOptions};
+use std::hint::black_box;
+use std::path::PathBuf;
+
+fn problem(case: &str, f: Formulation, d: DiscretizationKind, n: usize) -> motus_ocp::Problem {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../examples/arm/{case}.toml"));
+    let (_, mut p) = load_task(&path).expect("example");
+    p.method.formulation = f;
+    p.method.discretization = d;
+    p.method.intervals = n;
+    p.method.control_points = None;
+    p
+}
+
+fn evaluations(c: &mut Criterion) {
+    let mut g = c.benchmark_group("evaluation_case1_N50");
+    for (name, f) in [
+        ("di_cd", Formulation::DifferentialInclusion),
+        ("dc_cd", Formulation::DirectCollocation),
+    ] {
+        let mut nlp = Transcription::new(problem(
+            "case1",
+            f,
+            DiscretizationKind::CentralDifference,
+            50,
+        ))
+        .unwrap();
+        let dims = nlp.dims();
+        let x: Vec<f64> = nlp
+            .initial_guess()
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 1e-3 * (i as f64).sin())
+            .collect();
+        let lambda: Vec<f64> = (0..dims.constraints).map(|i| (i as f64).cos()).collect();
+        let mut jac = vec![0.0; dims.jacobian_nonzeros];
+        let mut hess = vec![0.0; dims.hessian_nonzeros];
+        let mut g_values = vec![0.0; dims.constraints];
+        g.bench_function(BenchmarkId::new("constraints", name), |b| {
+            b.iter(|| nlp.constraints(black_box(&x), &mut g_values).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("jacobian", name), |b| {
+            b.iter(|| {
+                // A fresh x each time defeats the first-order cache.
+                let mut x2 = x.clone();
+                x2[1] += 1e-12;
+                nlp.jacobian_values(black_box(&x2), &mut jac).unwrap()
+            })
+        });
+        g.bench_function(BenchmarkId::new("hessian", name), |b| {
+            b.iter(|| {
+                nlp.hessian_values(black_box(&x), 1.0, &lambda, &mut hess)
+                    .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+fn solves(c: &mut Criterion) {
+    let full = std::env::var("MOTUS_BENCH_FULL").is_ok();
+    let mut g = c.benchmark_group("solve");
+    g.sample_size(10);
+    let pairs: Vec<(&str, Formulation, DiscretizationKind)> = if full {
+        vec![
+            (
+                "sve",
+                Formulation::StateElimination,
+                DiscretizationKind::CentralDifference,
+            ),
+            (
+                "dc_cd",
+                Formulation::DirectCollocation,
+                DiscretizationKind::CentralDifference,
+            ),
+            (
+                "dc_hermite",
+                Formulation::DirectCollocation,
+                DiscretizationKind::Hermite,
+            ),
+            (
+                "dc_bspline",
+                Formulation::DirectCollocation,
+                DiscretizationKind::BSpline,
+            ),
+            (
+                "di_cd",
+                Formulation::DifferentialInclusion,
+                DiscretizationKind::CentralDifference,
+            ),
+            (
+                "di_hermite",
+                Formulation::DifferentialInclusion,
+                DiscretizationKind::Hermite,
+            ),
+            (
+                "di_bspline",
+                Formulation::DifferentialInclusion,
+                DiscretizationKind::BSpline,
+            ),
+        ]
+    } else {
+        vec![
+            (
+                "di_cd",
+                Formulation::DifferentialInclusion,
+                DiscretizationKind::CentralDifference,
+            ),
+            (
+                "dc_cd",
+                Formulation::DirectCollocation,
+                DiscretizationKind::CentralDifference,
+            ),
+        ]
+    };
+    let meshes: &[usize] = if full { &[20, 50, 200, 1000] } else { &[50] };
+    for case in ["case1", "case2"] {
+        for &(name, f, d) in &pairs {
+            for &n in meshes {
+                if f == Formulation::StateElimination && n > 200 {
+                    continue;
+                }
+                let p = problem(case, f, d, n);
+                let options = SolverOptions::default();
+                g.bench_function(BenchmarkId::new(format!("{case}_{name}"), n), |b| {
+                    b.iter(|| {
+                        let (o, _) =
+                            solve_problem(p.clone(), &PounceSolver, &options, None, &mut |_| {})
+                                .unwrap();
+                        assert!(o.solution.status.is_success());
+                        o.solution.iterations
+                    })
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, evaluations, solves);
+criterion_main!(benches);
