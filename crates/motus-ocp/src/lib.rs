@@ -12,6 +12,7 @@
 
 pub mod ad;
 pub mod blocks;
+pub mod collision;
 pub mod discretization;
 pub mod shooting;
 pub mod solve;

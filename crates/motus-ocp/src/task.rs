@@ -217,6 +217,12 @@ pub struct ConstraintSpec {
     /// Point-wise end-effector bounds (eq. 18).
     #[serde(default)]
     pub point_bounds: Vec<PointBound>,
+    /// Enforce the model's self-collision pairs.
+    #[serde(default = "yes")]
+    pub self_collision: bool,
+    /// Smallest allowed clearance between collision shapes, m.
+    #[serde(default)]
+    pub collision_margin: f64,
 }
 
 impl Default for ConstraintSpec {
@@ -228,6 +234,8 @@ impl Default for ConstraintSpec {
             acceleration_limit: None,
             joint_bounds: vec![],
             point_bounds: vec![],
+            self_collision: true,
+            collision_margin: 0.0,
         }
     }
 }
@@ -328,6 +336,9 @@ pub struct TaskSpec {
     pub constraints: ConstraintSpec,
     #[serde(default)]
     pub loads: Vec<LoadSpec>,
+    /// Obstacles (world frame) the model's collision shapes must stay clear of.
+    #[serde(default)]
+    pub obstacles: Vec<crate::collision::Obstacle>,
     #[serde(default)]
     pub method: MethodSpec,
 }
@@ -401,6 +412,9 @@ pub struct Problem {
     pub acceleration_bound: Option<f64>,
     pub point_bounds: Vec<ResolvedPointBound>,
     pub loads: Vec<ExternalForce>,
+    /// Clearances to keep at every evaluation point (obstacles and self-collision pairs).
+    pub collisions: Vec<crate::collision::CollisionCheck>,
+    pub collision_margin: f64,
     pub method: MethodSpec,
     /// Heights of the link COMs at q0, for eq. (12).
     pub initial_heights: Vec<f64>,
@@ -719,6 +733,31 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
         });
     }
 
+    for (i, o) in spec.obstacles.iter().enumerate() {
+        o.validate()
+            .map_err(|m| ck.err(format!("obstacles[{i}]"), m))?;
+    }
+    if !(c.collision_margin.is_finite() && c.collision_margin >= 0.0) {
+        return Err(ck.err(
+            "constraints.collision_margin",
+            format!(
+                "must be a non-negative distance in m, got {}",
+                c.collision_margin
+            ),
+        ));
+    }
+    if !spec.obstacles.is_empty() && model.links.iter().all(|l| l.shapes.is_empty()) {
+        return Err(ck.err(
+            "obstacles",
+            "the model has no collision shapes, so obstacles cannot be avoided",
+        ));
+    }
+    let mut collision_model = model.clone();
+    if !c.self_collision {
+        collision_model.self_collision.clear();
+    }
+    let collisions = crate::collision::collision_checks(&collision_model, &spec.obstacles);
+
     if spec.objective.is_empty() {
         return Err(ck.err("objective", "needs at least one term"));
     }
@@ -876,6 +915,8 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
         acceleration_bound: c.acceleration_limit,
         point_bounds,
         loads,
+        collisions,
+        collision_margin: c.collision_margin,
         method: m.clone(),
         initial_heights,
     })

@@ -15,6 +15,7 @@
 
 use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
 use crate::blocks::{LocalForm, PointBlock, PointOutputs, TargetBlock};
+use crate::collision::CollisionBlock;
 use crate::discretization::{Discretization, DiscretizationKind, LinearForm, PointForms};
 use crate::shooting::ShootingBlock;
 use crate::task::{FinalTime, Formulation, HessianChoice, Problem, Term};
@@ -37,6 +38,7 @@ enum BlockFn {
     Point(PointBlock),
     Target(TargetBlock),
     Shooting(ShootingBlock),
+    Collision(CollisionBlock),
 }
 
 impl LocalFunction for BlockFn {
@@ -45,6 +47,7 @@ impl LocalFunction for BlockFn {
             BlockFn::Point(b) => b.inputs(),
             BlockFn::Target(b) => b.inputs(),
             BlockFn::Shooting(b) => b.inputs(),
+            BlockFn::Collision(b) => b.inputs(),
         }
     }
     fn outputs(&self) -> usize {
@@ -52,6 +55,7 @@ impl LocalFunction for BlockFn {
             BlockFn::Point(b) => b.outputs(),
             BlockFn::Target(b) => b.outputs(),
             BlockFn::Shooting(b) => b.outputs(),
+            BlockFn::Collision(b) => b.outputs(),
         }
     }
     fn eval<S: motus_model::Real>(&self, x: &[S], out: &mut [S], sc: &mut Scratch<S>) {
@@ -59,6 +63,7 @@ impl LocalFunction for BlockFn {
             BlockFn::Point(b) => b.eval(x, out, sc),
             BlockFn::Target(b) => b.eval(x, out, sc),
             BlockFn::Shooting(b) => b.eval(x, out, sc),
+            BlockFn::Collision(b) => b.eval(x, out, sc),
         }
     }
 }
@@ -229,6 +234,7 @@ impl Transcription {
         if formulation == Formulation::StateElimination {
             if p.acceleration_bound.is_some()
                 || !p.point_bounds.is_empty()
+                || !p.collisions.is_empty()
                 || p.velocity_bounds.iter().any(|v| v.is_finite())
             {
                 return Err(TranscriptionError::Unsupported(
@@ -422,6 +428,47 @@ impl Transcription {
                     jac_pos: vec![],
                     hess_pos: vec![],
                 });
+            }
+
+            // Collision clearances at every evaluation point.
+            if !p.collisions.is_empty() {
+                for pf in &d.points {
+                    let vars: Vec<usize> =
+                        pf.q.iter()
+                            .flat_map(|f| f.terms.iter().map(|t| t.0 + state_offset))
+                            .collect::<std::collections::BTreeSet<_>>()
+                            .into_iter()
+                            .collect();
+                    let local: HashMap<usize, usize> =
+                        vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
+                    let q =
+                        pf.q.iter()
+                            .map(|f| {
+                                f.terms
+                                    .iter()
+                                    .map(|&(i, c)| (local[&(i + state_offset)], c))
+                                    .collect()
+                            })
+                            .collect();
+                    let rows = p
+                        .collisions
+                        .iter()
+                        .map(|_| b.row(p.collision_margin, f64::INFINITY))
+                        .collect();
+                    blocks.push(Block {
+                        f: BlockFn::Collision(CollisionBlock {
+                            problem: Arc::clone(&problem),
+                            q,
+                            inputs: vars.len(),
+                            pairs: p.collisions.clone(),
+                        }),
+                        vars,
+                        rows,
+                        has_objective: false,
+                        jac_pos: vec![],
+                        hess_pos: vec![],
+                    });
+                }
             }
 
             // Final end-effector targets.
@@ -847,7 +894,7 @@ impl Transcription {
                         match &mut bf {
                             BlockFn::Point(b) => b.problem = Arc::clone(&single),
                             BlockFn::Shooting(b) => b.problem = Arc::clone(&single),
-                            BlockFn::Target(_) => {}
+                            BlockFn::Target(_) | BlockFn::Collision(_) => {}
                         }
                         Self::gather(&blk.vars, x, &mut self.local_x);
                         self.local_y.resize(bf.outputs(), 0.0);
