@@ -1,7 +1,119 @@
 //! Exact first and second derivatives of inverse dynamics (eq. 7 of Wang et al. 2005)
 //! and of point positions.
 //!
-//! PLACEHOLDER-DOC
+//! # What is computed
+//!
+//! For the inverse dynamics of [`crate::dynamics::inverse_dynamics`],
+//!
+//! ```text
+//! tau(q, qd, qdd) = M(q) qdd + V(q, qd) + G(q) - sum_k J_k(q)^T F_k + K (q - q^N)
+//! ```
+//!
+//! * [`inverse_dynamics_derivatives`]: tau, d tau/dq, d tau/dqd and d tau/dqdd = M(q)
+//!   (n x n, row-major), exact (analytic algorithm below);
+//! * [`inverse_dynamics_weighted_gradient`]: lambda^T d tau/d(q, qd, qdd) in O(n),
+//!   without forming the matrices;
+//! * [`inverse_dynamics_weighted_hessian`]: the exact Hessian of lambda^T tau with
+//!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian);
+//! * [`point_jacobian_ad`] (a check of the analytic
+//!   [`point_jacobian`]) and [`point_weighted_hessian`]
+//!   (second derivatives of w . x(q) for a point x fixed on a link);
+//! * independent references, slower, for tests: [`inverse_dynamics_derivatives_ad`]
+//!   (forward-mode AD of the generic RNEA with [`Dual`] = `DualSVec64<8>`, 8 of the 2n
+//!   directions (q, qd) per pass, and M from the CRBA) and
+//!   [`inverse_dynamics_weighted_hessian_hyperdual`] (hyper-dual numbers
+//!   `HyperDualSVec64<8, 8>` through the RNEA, one 8 x 8 block per pass).
+//!
+//! All of them work in a [`DerivativeWorkspace`] allocated once per model and thread.
+//!
+//! # Method: analytic derivatives of the RNEA
+//!
+//! In the spirit of Carpentier & Mansard (2018, "Analytical derivatives of rigid body
+//! dynamics algorithms", RSS), everything is expressed in world coordinates: spatial
+//! vectors are Plücker vectors at the world origin (motion: angular velocity and
+//! velocity of the point at the origin; force: moment about the origin and force),
+//! `x` is the motion and `x*` the force cross product, `.` the pairing, `l(j)` the
+//! parent of joint j and "i below k" means i is k or a descendant. Per joint, parents
+//! first, then children first:
+//!
+//! ```text
+//! S_j  = (z, o x z) revolute, (0, z) prismatic   (z axis and origin o of the parent frame)
+//! v_j  = v_l(j) + S_j qd_j
+//! a_j  = a_l(j) + S_j qdd_j + (v_j x S_j) qd_j,     a_world = (0, -g)
+//! f_j  = I_j a_j + v_j x* I_j v_j - sum of the external forces (p x F, F) on link j
+//! F_j  = sum of f over the subtree of j,   tau_j = S_j . F_j + K_j (q_j - q^N_j)
+//! ```
+//!
+//! Changing q_k moves the subtree of k rigidly: d S_j/dq_k = S_k x S_j and
+//! d I_j/dq_k = S_k x* I_j - I_j (S_k x) for j below k. With u_k = S_k x v_l(k) and
+//! w_k = S_k x a_l(k) - u_k x v_l(k), for j below k
+//!
+//! ```text
+//! d v_j/dq_k  = S_k x v_j - u_k          d a_j/dq_k  = S_k x a_j - w_k - u_k x v_j
+//! d v_j/dqd_k = S_k                      d a_j/dqd_k = S_k x v_j - 2 u_k
+//! ```
+//!
+//! The rigid part S_k x* f_j of d f_j/dq_k cancels against d S_i/dq_k in
+//! d tau_i/dq_k; what remains is linear in w_k, u_k and the axis direction omega_k with
+//! coefficients summed over subtrees: the composite inertia I^c_i; the sum B^c_i of
+//! B_j u = I_j (u x v_j) + u x* (I_j v_j) + v_j x* (I_j u), whose only non-zero blocks
+//! act on the angular part, `[[B11, 0], [-2 [p]x, 0]]` (p the linear momentum); and,
+//! for external forces F at points p, E_i omega = (sum (p . F) omega - F (p . omega),
+//! omega x sum F). Then, for k = i or an ancestor of i,
+//!
+//! ```text
+//! d tau_i/dq_k  = S_i . (E_i omega_k - I^c_i w_k - B^c_i u_k)   (+ K_i if k = i)
+//! d tau_i/dqd_k = S_i . (B^c_i S_k - 2 I^c_i u_k)
+//! M_ik          = S_i . I^c_i S_k
+//! ```
+//!
+//! and for k a strict descendant of i
+//!
+//! ```text
+//! d tau_i/dq_k  = S_i . (S_k x* F_k + E_k omega_k - I^c_k w_k - B^c_k u_k)
+//! d tau_i/dqd_k = S_i . (B^c_k S_k - 2 I^c_k u_k),      M_ik = S_i . I^c_k S_k.
+//! ```
+//!
+//! One forward and one backward pass give the per-joint vectors; the matrices are
+//! then one short dot product per (joint, ancestor) pair: O(n d) for depth d. The
+//! weighted gradient replaces the pair loop by subtree sums of lambda_i I^c_i S_i
+//! (and of the two other row coefficients) and ancestor sums of lambda_i S_i: O(n).
+//! The code is generic over the scalar, so the weighted Hessian is forward-mode AD
+//! ([`Dual`], 8 directions per pass) of that O(n) gradient along the 2n directions
+//! (q, qd): 2n/8 passes. Its qdd columns follow by symmetry; the qd-qdd and qdd-qdd
+//! blocks are zero (tau is linear in qdd and M does not depend on qd).
+//!
+//! # Measured cost
+//!
+//! `cargo bench -p motus-model --bench dynamics` on a 2-core Xeon VM shared with
+//! parallel builds (load 3 to 5): criterion medians, and for the upper body also the
+//! best of 30 repetitions in a quieter moment.
+//!
+//! ```text
+//!                                         upper_body (30 DOF)        two_link_arm
+//!                                         median      best           median
+//! forward kinematics                      0.78 us                    0.06 us
+//! RNEA                                    2.9 us      1.9 us         0.18 us
+//! CRBA                                    5.5 us      3.6 us         0.19 us
+//! forward dynamics                        13.4 us                    0.38 us
+//! RNEA + first derivatives (analytic)     10.6 us     6.6 us         0.46 us
+//! RNEA + first derivatives (Dual AD)      0.77 ms     0.48 ms        5.1 us
+//! weighted gradient (O(n))                5.3 us      3.4 us         0.36 us
+//! weighted Hessian (Dual over analytic)   1.6 ms      1.2 ms         16 us
+//! weighted Hessian (hyper-dual reference) 92 ms                      78 us
+//! ```
+//!
+//! The analytic first derivatives cost about 3.5 RNEAs; chunked dual numbers through
+//! the RNEA about 250 RNEAs (num-dual's per-operation overhead dominates; fat LTO with
+//! one codegen unit roughly halves it, and takes the Hessian to about 1 ms).
+//!
+//! # Verification
+//!
+//! `tests/derivatives.rs`: the analytic derivatives against the AD reference (to
+//! rounding) and against central finite differences (tolerance from the step), the
+//! Hessian against finite differences of the exact gradient and against the
+//! hyper-dual reference, the point derivatives likewise, on every built-in model, the
+//! 7-DOF reference chain and random trees of up to 40 joints.
 
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position, Data,
@@ -187,13 +299,14 @@ struct Packed<S> {
     dd: [S; 6],
 }
 
+/// Dot product in four independent partial sums (so that it vectorises).
 #[inline(always)]
 fn dot<S: Real, const N: usize>(a: &[S; N], b: &[S; N]) -> S {
-    let mut r = S::zero();
+    let mut acc = [S::zero(); 4];
     for k in 0..N {
-        r += a[k] * b[k];
+        acc[k % 4] += a[k] * b[k];
     }
-    r
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 #[inline(always)]
@@ -243,6 +356,8 @@ struct Passes<S> {
     /// Subtree sums over external forces F at world points p: (p . F) 1 - F p^T, and F.
     ext_p: Vec<M3<S>>,
     ext_f: Vec<V3<S>>,
+    /// Whether the subtree of joint j carries an external force.
+    has_ext: Vec<bool>,
     /// alpha_j = I^c_j S_j, beta_j, gamma_j (row-i coefficients), D_j, Dd_j (column-j
     /// forces); see the module documentation.
     alpha: Vec<Sv<S>>,
@@ -276,6 +391,7 @@ impl<S: Real> Passes<S> {
             momentum: vec![V3::zero(); n],
             ext_p: vec![M3::zero(); n],
             ext_f: vec![V3::zero(); n],
+            has_ext: vec![false; n],
             alpha: vec![Sv::zero(); n],
             beta: vec![V3::zero(); n],
             gamma: vec![V3::zero(); n],
@@ -349,6 +465,7 @@ impl<S: Real> Passes<S> {
             self.u[j] = u;
             self.ext_p[j] = M3::zero();
             self.ext_f[j] = V3::zero();
+            self.has_ext[j] = false;
             let link = &model.links[j];
             if link.mass == 0.0 && link.inertia == [[0.0; 3]; 3] {
                 self.inertia[j] = Inertia::zero();
@@ -414,46 +531,74 @@ impl<S: Real> Passes<S> {
                 }
             }
             self.ext_f[k] += f;
+            self.has_ext[k] = true;
         }
-        let two = c::<S>(2.0);
+        let Self {
+            s: axes,
+            u: us,
+            w: ws,
+            inertia,
+            force,
+            b11: b11s,
+            momentum,
+            ext_p,
+            ext_f,
+            has_ext,
+            alpha,
+            beta,
+            gamma,
+            d,
+            dd,
+            tau,
+            ..
+        } = self;
         for j in (0..n).rev() {
             let joint = &model.joints[j];
-            let s = self.s[j];
-            let f = self.force[j];
-            self.tau[j] = s.dot(&f);
+            let (s, u, f) = (&axes[j], &us[j], &force[j]);
+            tau[j] = s.dot(f);
             if joint.stiffness != 0.0 {
-                self.tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+                tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
             }
-            let ic = self.inertia[j];
-            let b11 = self.b11[j];
-            let hf = self.momentum[j];
-            let ep = self.ext_p[j];
-            let ef = self.ext_f[j];
-            let u = self.u[j];
-            self.alpha[j] = ic.apply(&s);
-            self.beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(&hf).scale(two);
-            self.gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
-            let ext_s = Sv {
-                ang: ep.mul_vec(&s.ang),
-                lin: s.ang.cross(&ef),
-            };
+            let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
+            alpha[j] = ic.apply(s);
+            beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
             let b_u = Sv {
                 ang: b11.mul_vec(&u.ang),
-                lin: u.ang.cross(&hf).scale(two),
+                lin: u.ang.cross(hf).scale(c(2.0)),
             };
             let b_s = Sv {
                 ang: b11.mul_vec(&s.ang),
-                lin: s.ang.cross(&hf).scale(two),
+                lin: s.ang.cross(hf).scale(c(2.0)),
             };
-            self.d[j] = s.cross_force(&f) + ext_s - ic.apply(&self.w[j]) - b_u;
-            self.dd[j] = b_s - ic.apply(&u).scale(two);
+            d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
+            dd[j] = b_s - ic.apply(u).scale(c(2.0));
+            if has_ext[j] {
+                let (ep, ef) = (&ext_p[j], &ext_f[j]);
+                gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
+                d[j] += Sv {
+                    ang: ep.mul_vec(&s.ang),
+                    lin: s.ang.cross(ef),
+                };
+            } else {
+                gamma[j] = V3::zero();
+            }
             if let Some(p) = joint.parent {
-                self.inertia[p].add(&ic);
-                self.force[p] += f;
-                self.b11[p] = self.b11[p].add(&b11);
-                self.momentum[p] += hf;
-                self.ext_p[p] = self.ext_p[p].add(&ep);
-                self.ext_f[p] += ef;
+                // p < j: split the arrays to add child j into parent p in place.
+                let (lo, hi) = inertia.split_at_mut(j);
+                lo[p].add(&hi[0]);
+                let (lo, hi) = force.split_at_mut(j);
+                lo[p] += hi[0];
+                let (lo, hi) = b11s.split_at_mut(j);
+                lo[p] = lo[p].add(&hi[0]);
+                let (lo, hi) = momentum.split_at_mut(j);
+                lo[p] += hi[0];
+                if has_ext[j] {
+                    has_ext[p] = true;
+                    let (lo, hi) = ext_p.split_at_mut(j);
+                    lo[p] = lo[p].add(&hi[0]);
+                    let (lo, hi) = ext_f.split_at_mut(j);
+                    lo[p] += hi[0];
+                }
             }
         }
     }

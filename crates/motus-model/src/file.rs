@@ -101,7 +101,10 @@ pub struct LinkSpec {
 
 /// Either the full 3x3 matrix or its six independent entries.
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "invalid inertia: expected [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or a 3x3 matrix [[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]] in kg m^2 about the COM"
+)]
 pub enum InertiaSpec {
     Matrix([[f64; 3]; 3]),
     /// [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]

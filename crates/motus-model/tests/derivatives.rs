@@ -16,7 +16,34 @@ use motus_model::dynamics::{
 };
 use motus_model::{Data, ExternalForce, Model};
 use proptest::prelude::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use trees::{any_tree, fixed_models, max_abs, random_forces, random_state, Rng};
+
+/// Counts heap allocations per thread, to check that the derivative functions do not
+/// allocate once their workspace exists.
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|a| a.get())
+}
 
 /// Central-difference step.
 const H: f64 = 1e-5;
@@ -167,6 +194,35 @@ fn workspace_reuse_leaves_no_state_behind() {
         let mut ws2 = DerivativeWorkspace::new(&model);
         let fresh = inverse_dynamics_derivatives(&model, &mut ws2, &q1, &qd1, &qdd1, &ext);
         assert_eq!(&first, fresh, "{}", model.name);
+    }
+}
+
+#[test]
+fn no_allocation_once_the_workspace_exists() {
+    let mut rng = Rng(5);
+    for model in fixed_models() {
+        let n = model.dof();
+        let (q, qd, qdd) = random_state(&model, &mut rng);
+        let ext = random_forces(&model, &mut rng);
+        let lambda = rng.vec(n, -1.0, 1.0);
+        let mut g = vec![0.0; 3 * n];
+        let mut h = vec![0.0; 9 * n * n];
+        let mut jac = vec![0.0; 3 * n];
+        let mut ph = vec![0.0; n * n];
+        let (link, point) = (n - 1, [0.1, 0.2, 0.3]);
+        let mut ws = DerivativeWorkspace::new(&model);
+        let mut run = |ws: &mut DerivativeWorkspace| {
+            inverse_dynamics_derivatives(&model, ws, &q, &qd, &qdd, &ext);
+            inverse_dynamics_derivatives_ad(&model, ws, &q, &qd, &qdd, &ext);
+            inverse_dynamics_weighted_gradient(&model, ws, &q, &qd, &qdd, &ext, &lambda, &mut g);
+            inverse_dynamics_weighted_hessian(&model, ws, &q, &qd, &qdd, &ext, &lambda, &mut h);
+            point_jacobian_ad(&model, ws, &q, link, &point, &mut jac);
+            point_weighted_hessian(&model, ws, &q, link, &point, &[1.0, -1.0, 0.5], &mut ph);
+        };
+        let before = allocations();
+        run(&mut ws);
+        run(&mut ws);
+        assert_eq!(allocations(), before, "{}: allocations", model.name);
     }
 }
 
