@@ -197,7 +197,7 @@ pub fn integrand<S: Real>(p: &Problem, sc: &mut Scratch<S>) -> S {
 /// One joint's share of eq. (13): w (dq_norm)^2 + G (QU + QL), with Marler's penalties
 /// QU = (0.5 sin(5 pi (qU - q)/(qU - qL) + 1.571) + 0.5)^100, active within 10 % of the
 /// range from a limit (beyond that the sine would rise again).
-fn discomfort<S: Real>(q: S, qn: f64, lo: f64, hi: f64, w: f64) -> S {
+pub(crate) fn discomfort<S: Real>(q: S, qn: f64, lo: f64, hi: f64, w: f64) -> S {
     let range = hi - lo;
     let dn = (q - qn) * (1.0 / range);
     let mut v = dn * dn * w;

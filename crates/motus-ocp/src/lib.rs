@@ -14,6 +14,7 @@ pub mod ad;
 pub mod blocks;
 pub mod collision;
 pub mod discretization;
+pub mod fast;
 pub mod shooting;
 pub mod solve;
 pub mod task;

@@ -17,6 +17,7 @@ use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D
 use crate::blocks::{LocalForm, PointBlock, PointOutputs, TargetBlock};
 use crate::collision::CollisionBlock;
 use crate::discretization::{Discretization, DiscretizationKind, LinearForm, PointForms};
+use crate::fast::{FastPlan, FastWork};
 use crate::shooting::ShootingBlock;
 use crate::task::{FinalTime, Formulation, HessianChoice, Problem, Term};
 use motus_solve::{EvalError, Nlp, NlpDims};
@@ -76,6 +77,12 @@ struct Block {
     /// Global constraint row of each output; the objective output (if any) is last.
     rows: Vec<usize>,
     has_objective: bool,
+    /// The function's inputs as linear forms of the local variables (None: the local
+    /// variables themselves). Kinematic blocks depend on x only through q, so their AD
+    /// runs over n inputs however many variables the discretization couples.
+    premap: Option<Vec<LocalForm>>,
+    /// Structured derivatives of a point block (None: generic AD).
+    fast: Option<FastPlan>,
     /// Positions in the Jacobian values of (output row r, local var m), row-major.
     jac_pos: Vec<usize>,
     /// Positions in the Hessian values of the packed local lower triangle.
@@ -129,7 +136,9 @@ pub struct Transcription {
     s0: Scratch<f64>,
     s1: Scratch<D1>,
     s2: Scratch<D2>,
+    fw: FastWork,
     ad: AdBuffers,
+    local_tmp: Vec<f64>,
     local_x: Vec<f64>,
     local_y: Vec<f64>,
     local_jac: Vec<f64>,
@@ -291,6 +300,8 @@ impl Transcription {
                 vars: (0..n_vars).collect(),
                 rows,
                 has_objective: has_integral,
+                premap: None,
+                fast: None,
                 jac_pos: vec![],
                 hess_pos: vec![],
             });
@@ -420,11 +431,14 @@ impl Transcription {
                         objective_weight,
                     },
                 };
+                let fast = FastPlan::new(&block);
                 blocks.push(Block {
                     f: BlockFn::Point(block),
                     vars,
                     rows,
                     has_objective: objective_weight.is_some(),
+                    premap: None,
+                    fast,
                     jac_pos: vec![],
                     hess_pos: vec![],
                 });
@@ -458,13 +472,15 @@ impl Transcription {
                     blocks.push(Block {
                         f: BlockFn::Collision(CollisionBlock {
                             problem: Arc::clone(&problem),
-                            q,
-                            inputs: vars.len(),
+                            q: identity_forms(n),
+                            inputs: n,
                             pairs: p.collisions.clone(),
                         }),
+                        premap: Some(q),
                         vars,
                         rows,
                         has_objective: false,
+                        fast: None,
                         jac_pos: vec![],
                         hess_pos: vec![],
                     });
@@ -498,12 +514,14 @@ impl Transcription {
                 blocks.push(Block {
                     f: BlockFn::Target(TargetBlock {
                         problem: Arc::clone(&problem),
-                        q,
-                        inputs: vars.len(),
+                        q: identity_forms(n),
+                        inputs: n,
                     }),
+                    premap: Some(q),
                     vars,
                     rows,
                     has_objective: false,
+                    fast: None,
                     jac_pos: vec![],
                     hess_pos: vec![],
                 });
@@ -647,6 +665,8 @@ impl Transcription {
             s0: Scratch::new(&p.model),
             s1: Scratch::new(&p.model),
             s2: Scratch::new(&p.model),
+            fw: FastWork::new(&p.model),
+            local_tmp: vec![],
             ad: AdBuffers::default(),
             local_x: vec![],
             local_y: vec![],
@@ -698,8 +718,12 @@ impl Transcription {
             HessianChoice::Exact => true,
             HessianChoice::Lbfgs => false,
             HessianChoice::Auto => {
+                // Structured point blocks are cheap at any size; generic AD blocks only when small.
                 self.formulation != Formulation::StateElimination
-                    && self.blocks.iter().all(|b| b.vars.len() <= 48)
+                    && self
+                        .blocks
+                        .iter()
+                        .all(|b| b.fast.is_some() || b.f.inputs() <= 48)
             }
         };
         if !exact {
@@ -741,6 +765,11 @@ impl Transcription {
     pub fn constraint_count(&self) -> usize {
         self.n_cons
     }
+    /// Number of point blocks on the structured-derivative path of [`crate::fast`].
+    pub fn structured_blocks(&self) -> usize {
+        self.blocks.iter().filter(|b| b.fast.is_some()).count()
+    }
+
     pub fn has_exact_hessian(&self) -> bool {
         self.hess_structure.is_some()
     }
@@ -753,6 +782,19 @@ impl Transcription {
     fn gather(vars: &[usize], x: &[f64], local: &mut Vec<f64>) {
         local.clear();
         local.extend(vars.iter().map(|&v| x[v]));
+    }
+
+    /// The function inputs of a block with a premap: w = A x_local, written into `x_local`.
+    fn apply_premap(premap: &Option<Vec<LocalForm>>, local: &mut Vec<f64>, tmp: &mut Vec<f64>) {
+        if let Some(forms) = premap {
+            tmp.clear();
+            tmp.extend(
+                forms
+                    .iter()
+                    .map(|f| f.iter().map(|&(i, c)| c * local[i]).sum::<f64>()),
+            );
+            std::mem::swap(local, tmp);
+        }
     }
 
     fn linear_value(&self, lr: &LinearRow, x: &[f64]) -> f64 {
@@ -786,6 +828,7 @@ impl Transcription {
         for bi in 0..self.blocks.len() {
             let blk = &self.blocks[bi];
             Self::gather(&blk.vars, x, &mut self.local_x);
+            Self::apply_premap(&blk.premap, &mut self.local_x, &mut self.local_tmp);
             self.local_y.resize(blk.f.outputs(), 0.0);
             blk.f.eval(&self.local_x, &mut self.local_y, &mut self.s0);
             if let Some(g) = g.as_deref_mut() {
@@ -823,16 +866,41 @@ impl Transcription {
             let blk = &self.blocks[bi];
             let (ni, no) = (blk.vars.len(), blk.f.outputs());
             Self::gather(&blk.vars, x, &mut self.local_x);
+            Self::apply_premap(&blk.premap, &mut self.local_x, &mut self.local_tmp);
+            let nw = blk.f.inputs();
             self.local_y.resize(no, 0.0);
-            self.local_jac.resize(no * ni, 0.0);
-            jacobian(
-                &blk.f,
-                &self.local_x,
-                &mut self.local_y,
-                &mut self.local_jac,
-                &mut self.s1,
-                &mut self.ad,
-            );
+            self.local_jac.resize(no * nw, 0.0);
+            match (&blk.f, &blk.fast) {
+                (BlockFn::Point(pb), Some(plan)) => plan.jacobian(
+                    pb,
+                    &self.local_x,
+                    &mut self.local_y,
+                    &mut self.local_jac,
+                    &mut self.fw,
+                ),
+                _ => jacobian(
+                    &blk.f,
+                    &self.local_x,
+                    &mut self.local_y,
+                    &mut self.local_jac,
+                    &mut self.s1,
+                    &mut self.ad,
+                ),
+            }
+            if let Some(forms) = &blk.premap {
+                // J_x = J_w A
+                self.local_tmp.clear();
+                self.local_tmp.resize(no * ni, 0.0);
+                for r in 0..no {
+                    for (a, form) in forms.iter().enumerate() {
+                        let d = self.local_jac[r * nw + a];
+                        for &(m, c) in form {
+                            self.local_tmp[r * ni + m] += d * c;
+                        }
+                    }
+                }
+                std::mem::swap(&mut self.local_jac, &mut self.local_tmp);
+            }
             for (r, &row) in blk.rows.iter().enumerate() {
                 self.cache_g[row] = self.local_y[r];
                 for m in 0..ni {
@@ -936,6 +1004,10 @@ impl Transcription {
     pub fn initial_guess(&self) -> &[f64] {
         &self.x0
     }
+}
+
+fn identity_forms(n: usize) -> Vec<LocalForm> {
+    (0..n).map(|j| vec![(j, 1.0)]).collect()
 }
 
 /// Adds the condition `form = value + t_coef T` (T the final time): a bound when the form
@@ -1058,21 +1130,58 @@ impl Nlp for Transcription {
             let blk = &self.blocks[bi];
             let ni = blk.vars.len();
             Self::gather(&blk.vars, x, &mut self.local_x);
+            Self::apply_premap(&blk.premap, &mut self.local_x, &mut self.local_tmp);
+            let nw = blk.f.inputs();
             self.local_w.clear();
             self.local_w.extend(blk.rows.iter().map(|&r| lambda[r]));
             if blk.has_objective {
                 self.local_w.push(objective_factor);
             }
             self.local_h.clear();
-            self.local_h.resize(ni * (ni + 1) / 2, 0.0);
-            weighted_hessian(
-                &blk.f,
-                &self.local_x,
-                &self.local_w,
-                &mut self.local_h,
-                &mut self.s2,
-                &mut self.ad,
-            );
+            self.local_h.resize(nw * (nw + 1) / 2, 0.0);
+            match (&blk.f, &blk.fast) {
+                (BlockFn::Point(pb), Some(plan)) => plan.hessian(
+                    pb,
+                    &self.local_x,
+                    &self.local_w,
+                    &mut self.local_h,
+                    &mut self.fw,
+                ),
+                _ => weighted_hessian(
+                    &blk.f,
+                    &self.local_x,
+                    &self.local_w,
+                    &mut self.local_h,
+                    &mut self.s2,
+                    &mut self.ad,
+                ),
+            }
+            if let Some(forms) = &blk.premap {
+                // H_x = A^T H_w A (packed lower triangles).
+                self.local_tmp.clear();
+                self.local_tmp.resize(ni * (ni + 1) / 2, 0.0);
+                for a in 0..nw {
+                    for b in 0..=a {
+                        let h = self.local_h[a * (a + 1) / 2 + b];
+                        if h == 0.0 {
+                            continue;
+                        }
+                        // a > b stands for both (a, b) and (b, a) of the full H_w.
+                        for &(m, ca) in &forms[a] {
+                            for &(k, cb) in &forms[b] {
+                                if a == b && m < k {
+                                    continue;
+                                }
+                                let v = h * ca * cb;
+                                let (i, j) = if m >= k { (m, k) } else { (k, m) };
+                                self.local_tmp[i * (i + 1) / 2 + j] +=
+                                    if a != b && m == k { 2.0 * v } else { v };
+                            }
+                        }
+                    }
+                }
+                std::mem::swap(&mut self.local_h, &mut self.local_tmp);
+            }
             for (k, &pos) in blk.hess_pos.iter().enumerate() {
                 values[pos] += self.local_h[k];
             }

@@ -151,3 +151,63 @@ fn results_are_deterministic() {
         b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
     );
 }
+
+/// The structured derivatives of the point blocks (effort, joint displacement and
+/// discomfort objectives; free and fixed time) against finite differences.
+#[test]
+fn structured_point_derivatives_match_finite_differences() {
+    let arm_terms = r#"
+[[objective]]
+term = "time"
+[[objective]]
+term = "effort"
+weight = 0.01
+[[objective]]
+term = "joint_displacement"
+weight = 0.5
+"#;
+    let body_terms = r#"
+[[objective]]
+term = "effort"
+normalized = true
+[[objective]]
+term = "discomfort"
+weight = 2.0
+[[objective]]
+term = "joint_displacement"
+"#;
+    let cases = [
+        ("two_link_arm", "[time]\nlower = 0.2\nupper = 2.0\nguess = 0.6\n[initial]\nq = [0.0, -2.0]\n[final]\nq = [1.0, -1.0]\nqd = [0.0, 0.0]\n", arm_terms),
+        ("upper_body", "[time]\nduration = 0.8\n", body_terms),
+    ];
+    for (model, time, terms) in cases {
+        for f in ["di", "dc"] {
+            for d in ["cd", "hermite", "bspline", "chebyshev"] {
+                let text = format!("model = \"{model}\"\n{time}{terms}\n[method]\nformulation = \"{f}\"\ndiscretization = \"{d}\"\nintervals = 4\ncontrol_points = 5\n");
+                let spec: TaskSpec = toml::from_str(&text).unwrap();
+                let p = build_problem(&spec, "structured.toml", std::path::Path::new(".")).unwrap();
+                let mut nlp = Transcription::new(p).unwrap();
+                assert!(
+                    nlp.structured_blocks() > 0,
+                    "{model} {f}-{d}: the structured path is not used"
+                );
+                let x: Vec<f64> = nlp
+                    .initial_guess()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| v + 2e-2 * ((i as f64 * 0.618_033_988_7).fract() - 0.5))
+                    .collect();
+                let options = CheckOptions {
+                    hessian: true,
+                    ..Default::default()
+                };
+                let report = check_derivatives(&mut nlp, &x, &options).unwrap();
+                assert!(
+                    report.hessian.is_some(),
+                    "{model} {f}-{d}: no exact Hessian"
+                );
+                assert!(report.passes(1e-5), "{model} {f}-{d}: {report:?}");
+            }
+        }
+    }
+}

@@ -1,0 +1,450 @@
+//! Structured exact derivatives of the point blocks (equations of motion at one
+//! evaluation point), the hot path of every direct collocation and differential
+//! inclusion transcription.
+//!
+//! The block is a function of the intermediate vector w = (q, q', q'', [T], [tau_var]),
+//! itself linear in the block's variables (w = A x). With z = (q, q'/T, q''/T^2):
+//!
+//! ```text
+//! dy/dw      = dtau/dz dz/dw                                  (analytic RNEA derivatives)
+//! H_w(phi)   = J^T H_z J + sum_k g_k Hess_w z_k                (phi = mu^T tau, J = dz/dw,
+//!                                                               g = dphi/dz, H_z exact)
+//! H_x        = A^T H_w A
+//! ```
+//!
+//! The objective part handled here is c T h with h = effort (tau^2, scaled) + joint
+//! displacement + discomfort; effort's second derivative folds into the weights mu.
+//! Blocks with other terms or end-effector rows use the generic AD of [`crate::ad`].
+
+use crate::blocks::{discomfort, PointBlock, DISCOMFORT_G};
+use crate::task::Term;
+use motus_model::derivatives::{
+    inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient,
+    inverse_dynamics_weighted_hessian, DerivativeWorkspace,
+};
+use num_dual::Dual2_64;
+
+/// Precomputed maps of one point block.
+#[derive(Debug, Clone)]
+pub struct FastPlan {
+    n: usize,
+    /// Width of w.
+    width: usize,
+    time: Option<usize>,
+    tau: Option<usize>,
+    /// For each w entry, its form over the block's local variables.
+    forms: Vec<Vec<(usize, f64)>>,
+    effort: Option<(f64, Vec<f64>)>,
+    displacement: Option<(f64, Vec<f64>)>,
+    discomfort: Option<(f64, Vec<f64>)>,
+}
+
+/// Scratch space for the fast path, one per transcription.
+pub struct FastWork {
+    pub ws: DerivativeWorkspace,
+    w: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    /// dtau/dw, n x width.
+    dtau: Vec<f64>,
+    /// d(outputs)/dw, outputs x width.
+    dy: Vec<f64>,
+    hz: Vec<f64>,
+    gz: Vec<f64>,
+    hw: Vec<f64>,
+    mu: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+impl FastWork {
+    pub fn new(model: &motus_model::Model) -> Self {
+        Self {
+            ws: DerivativeWorkspace::new(model),
+            w: vec![],
+            q: vec![],
+            qd: vec![],
+            qdd: vec![],
+            dtau: vec![],
+            dy: vec![],
+            hz: vec![],
+            gz: vec![],
+            hw: vec![],
+            mu: vec![],
+            tau: vec![],
+        }
+    }
+}
+
+impl FastPlan {
+    /// The plan of a block, or None when the block needs the generic path.
+    pub fn new(block: &PointBlock) -> Option<Self> {
+        let p = &block.problem;
+        let n = p.model.dof();
+        if !block.outputs.point_coords.is_empty() || block.q.len() != n {
+            return None;
+        }
+        let (mut effort, mut displacement, mut disc) = (None, None, None);
+        if block.outputs.objective_weight.is_some() {
+            for (w, t) in &p.terms {
+                match t {
+                    Term::Time => {}
+                    Term::Effort { scale } if effort.is_none() => {
+                        effort = Some((*w, scale.iter().map(|s| s * s).collect()))
+                    }
+                    Term::JointDisplacement { weights } if displacement.is_none() => {
+                        displacement = Some((*w, weights.clone()))
+                    }
+                    Term::Discomfort { weights } if disc.is_none() => {
+                        disc = Some((*w, weights.clone()))
+                    }
+                    _ => return None,
+                }
+            }
+        }
+        let mut forms: Vec<Vec<(usize, f64)>> = Vec::new();
+        forms.extend(block.q.iter().cloned());
+        forms.extend(block.dq.iter().cloned());
+        forms.extend(block.ddq.iter().cloned());
+        let time = block.time.map(|t| {
+            forms.push(vec![(t, 1.0)]);
+            3 * n
+        });
+        let tau = block.outputs.defects.as_ref().map(|vars| {
+            let start = forms.len();
+            forms.extend(vars.iter().map(|&v| vec![(v, 1.0)]));
+            start
+        });
+        Some(Self {
+            n,
+            width: forms.len(),
+            time,
+            tau,
+            forms,
+            effort,
+            displacement,
+            discomfort: disc,
+        })
+    }
+
+    fn rows(&self, block: &PointBlock) -> usize {
+        self.n * (usize::from(block.outputs.torques) + usize::from(block.outputs.defects.is_some()))
+    }
+
+    /// Evaluates w, the torques and dtau/dw.
+    fn first_order(&self, block: &PointBlock, x: &[f64], fw: &mut FastWork) -> f64 {
+        let n = self.n;
+        let wd = self.width;
+        fw.w.clear();
+        fw.w.extend(
+            self.forms
+                .iter()
+                .map(|f| f.iter().map(|&(i, c)| c * x[i]).sum::<f64>()),
+        );
+        let t = self.time.map_or(block.fixed_time, |i| fw.w[i]);
+        fw.q.clear();
+        fw.q.extend_from_slice(&fw.w[..n]);
+        fw.qd.clear();
+        fw.qd.extend(fw.w[n..2 * n].iter().map(|v| v / t));
+        fw.qdd.clear();
+        fw.qdd
+            .extend(fw.w[2 * n..3 * n].iter().map(|v| v / (t * t)));
+        let model = &block.problem.model;
+        let d = inverse_dynamics_derivatives(
+            model,
+            &mut fw.ws,
+            &fw.q,
+            &fw.qd,
+            &fw.qdd,
+            &block.problem.loads,
+        );
+        fw.tau.clear();
+        fw.tau.extend_from_slice(&d.tau);
+        fw.dtau.clear();
+        fw.dtau.resize(n * wd, 0.0);
+        for i in 0..n {
+            let row = &mut fw.dtau[i * wd..(i + 1) * wd];
+            let mut dt = 0.0;
+            for j in 0..n {
+                row[j] = d.dtau_dq[i * n + j];
+                row[n + j] = d.dtau_dqd[i * n + j] / t;
+                row[2 * n + j] = d.dtau_dqdd[i * n + j] / (t * t);
+                dt -= d.dtau_dqd[i * n + j] * fw.qd[j] / t
+                    + 2.0 * d.dtau_dqdd[i * n + j] * fw.qdd[j] / t;
+            }
+            if let Some(ti) = self.time {
+                row[ti] = dt;
+            }
+        }
+        t
+    }
+
+    /// Values and Jacobian (outputs x local variables, row-major) of the block.
+    pub fn jacobian(
+        &self,
+        block: &PointBlock,
+        x: &[f64],
+        values: &mut [f64],
+        jac: &mut [f64],
+        fw: &mut FastWork,
+    ) {
+        let n = self.n;
+        let wd = self.width;
+        let ni = block.inputs;
+        let t = self.first_order(block, x, fw);
+        let rows = self.rows(block);
+        let outputs = rows + usize::from(block.outputs.objective_weight.is_some());
+        fw.dy.clear();
+        fw.dy.resize(outputs * wd, 0.0);
+        if block.outputs.torques {
+            values[..n].copy_from_slice(&fw.tau);
+            fw.dy[..n * wd].copy_from_slice(&fw.dtau);
+        } else if let Some(ts) = self.tau {
+            for i in 0..n {
+                values[i] = fw.w[ts + i] - fw.tau[i];
+                for a in 0..wd {
+                    fw.dy[i * wd + a] = -fw.dtau[i * wd + a];
+                }
+                fw.dy[i * wd + ts + i] += 1.0;
+            }
+        }
+        if let Some(c) = block.outputs.objective_weight {
+            let joints = joint_data(block);
+            let mut grad = std::mem::take(&mut fw.hw);
+            grad.clear();
+            grad.resize(wd, 0.0);
+            let h = objective_with(self, fw, &joints, &mut grad);
+            values[rows] = c * t * h;
+            for a in 0..wd {
+                fw.dy[rows * wd + a] = c * t * grad[a];
+            }
+            if let Some(ti) = self.time {
+                fw.dy[rows * wd + ti] += c * h;
+            }
+            fw.hw = grad;
+        }
+        jac[..outputs * ni].iter_mut().for_each(|v| *v = 0.0);
+        for r in 0..outputs {
+            for a in 0..wd {
+                let d = fw.dy[r * wd + a];
+                if d != 0.0 {
+                    for &(m, cf) in &self.forms[a] {
+                        jac[r * ni + m] += d * cf;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Packed lower triangle of the Hessian of sum_r weights[r] y_r, added into `hess`.
+    pub fn hessian(
+        &self,
+        block: &PointBlock,
+        x: &[f64],
+        weights: &[f64],
+        hess: &mut [f64],
+        fw: &mut FastWork,
+    ) {
+        let n = self.n;
+        let wd = self.width;
+        let t = self.first_order(block, x, fw);
+        let rows = self.rows(block);
+        let sigma = if block.outputs.objective_weight.is_some() {
+            weights[rows]
+        } else {
+            0.0
+        };
+        let c = block.outputs.objective_weight.unwrap_or(0.0);
+        // Weights mu of the torques' second derivatives.
+        fw.mu.clear();
+        fw.mu.resize(n, 0.0);
+        if block.outputs.torques {
+            fw.mu.copy_from_slice(&weights[..n]);
+        } else if self.tau.is_some() {
+            for i in 0..n {
+                fw.mu[i] = -weights[i];
+            }
+        }
+        let (obj_scale_t, dt_obj) = (sigma * c * t, sigma * c);
+        if let (Some((we, s2)), None) = (&self.effort, self.tau) {
+            for j in 0..n {
+                fw.mu[j] += obj_scale_t * 2.0 * we * s2[j] * fw.tau[j];
+            }
+        }
+        fw.hw.clear();
+        fw.hw.resize(wd * wd, 0.0);
+        if fw.mu.iter().any(|m| *m != 0.0) {
+            let nz = 3 * n;
+            fw.hz.clear();
+            fw.hz.resize(nz * nz, 0.0);
+            fw.gz.clear();
+            fw.gz.resize(nz, 0.0);
+            let model = &block.problem.model;
+            let loads = &block.problem.loads;
+            inverse_dynamics_weighted_hessian(
+                model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.hz,
+            );
+            inverse_dynamics_weighted_gradient(
+                model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.gz,
+            );
+            // dz/dw: z_k depends on w_k (scale) and on T.
+            let scale = |k: usize| match k / n {
+                0 => 1.0,
+                1 => 1.0 / t,
+                _ => 1.0 / (t * t),
+            };
+            let dzdt = |k: usize| match k / n {
+                0 => 0.0,
+                1 => -fw.qd[k - n] / t,
+                _ => -2.0 * fw.qdd[k - 2 * n] / t,
+            };
+            for zi in 0..nz {
+                for zj in 0..nz {
+                    let h = fw.hz[zi * nz + zj];
+                    if h == 0.0 {
+                        continue;
+                    }
+                    fw.hw[zi * wd + zj] += h * scale(zi) * scale(zj);
+                    if let Some(ti) = self.time {
+                        fw.hw[ti * wd + zj] += h * dzdt(zi) * scale(zj);
+                        fw.hw[zi * wd + ti] += h * scale(zi) * dzdt(zj);
+                        fw.hw[ti * wd + ti] += h * dzdt(zi) * dzdt(zj);
+                    }
+                }
+            }
+            if let Some(ti) = self.time {
+                // Second derivatives of z = (p/T, r/T^2) in w.
+                for k in 0..n {
+                    let (g1, g2) = (fw.gz[n + k], fw.gz[2 * n + k]);
+                    let (p, r) = (fw.w[n + k], fw.w[2 * n + k]);
+                    fw.hw[(n + k) * wd + ti] += -g1 / (t * t);
+                    fw.hw[ti * wd + n + k] += -g1 / (t * t);
+                    fw.hw[(2 * n + k) * wd + ti] += -2.0 * g2 / (t * t * t);
+                    fw.hw[ti * wd + 2 * n + k] += -2.0 * g2 / (t * t * t);
+                    fw.hw[ti * wd + ti] +=
+                        g1 * 2.0 * p / (t * t * t) + g2 * 6.0 * r / (t * t * t * t);
+                }
+            }
+        }
+        if sigma != 0.0 {
+            // sigma c (T Hess h + e_T grad h^T + grad h e_T^T), Hess h without effort's tau'' part.
+            let joints = joint_data(block);
+            let mut grad = vec![0.0; wd];
+            objective_with(self, fw, &joints, &mut grad);
+            if let Some((we, s2)) = &self.effort {
+                match self.tau {
+                    Some(ts) => {
+                        for j in 0..n {
+                            fw.hw[(ts + j) * wd + ts + j] += obj_scale_t * 2.0 * we * s2[j];
+                        }
+                    }
+                    None => {
+                        for j in 0..n {
+                            let f = obj_scale_t * 2.0 * we * s2[j];
+                            for a in 0..wd {
+                                let da = fw.dtau[j * wd + a];
+                                if da == 0.0 {
+                                    continue;
+                                }
+                                for b in 0..wd {
+                                    fw.hw[a * wd + b] += f * da * fw.dtau[j * wd + b];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some((wq, wj)) = &self.displacement {
+                for j in 0..n {
+                    fw.hw[j * wd + j] += obj_scale_t * 2.0 * wq * wj[j];
+                }
+            }
+            if let Some((wc, wj)) = &self.discomfort {
+                for j in 0..n {
+                    let (qn, lo, hi) = joints[j];
+                    let v = discomfort(Dual2_64::from_re(fw.w[j]).derivative(), qn, lo, hi, wj[j]);
+                    fw.hw[j * wd + j] += obj_scale_t * wc * v.v2 / DISCOMFORT_G;
+                }
+            }
+            if let Some(ti) = self.time {
+                for a in 0..wd {
+                    fw.hw[ti * wd + a] += dt_obj * grad[a];
+                    fw.hw[a * wd + ti] += dt_obj * grad[a];
+                }
+            }
+        }
+        // H_x = A^T H_w A, lower triangle packed.
+        for a in 0..wd {
+            for b in 0..wd {
+                let h = fw.hw[a * wd + b];
+                if h == 0.0 {
+                    continue;
+                }
+                for &(m, ca) in &self.forms[a] {
+                    for &(k, cb) in &self.forms[b] {
+                        if k <= m {
+                            hess[m * (m + 1) / 2 + k] += h * ca * cb;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// (q^N, q^L, q^U) of every joint.
+fn joint_data(block: &PointBlock) -> Vec<(f64, f64, f64)> {
+    block
+        .problem
+        .model
+        .joints
+        .iter()
+        .map(|j| (j.q_natural, j.q_lower, j.q_upper))
+        .collect()
+}
+
+/// h (without the factor c T) and its gradient in w, added into `grad`.
+fn objective_with(
+    plan: &FastPlan,
+    fw: &FastWork,
+    joints: &[(f64, f64, f64)],
+    grad: &mut [f64],
+) -> f64 {
+    let n = plan.n;
+    let wd = plan.width;
+    let mut h = 0.0;
+    if let Some((we, s2)) = &plan.effort {
+        for j in 0..n {
+            match plan.tau {
+                Some(ts) => {
+                    let u = fw.w[ts + j];
+                    h += we * s2[j] * u * u;
+                    grad[ts + j] += 2.0 * we * s2[j] * u;
+                }
+                None => {
+                    let u = fw.tau[j];
+                    h += we * s2[j] * u * u;
+                    for a in 0..wd {
+                        grad[a] += 2.0 * we * s2[j] * u * fw.dtau[j * wd + a];
+                    }
+                }
+            }
+        }
+    }
+    if let Some((wq, wj)) = &plan.displacement {
+        for j in 0..n {
+            let e = fw.w[j] - joints[j].0;
+            h += wq * wj[j] * e * e;
+            grad[j] += 2.0 * wq * wj[j] * e;
+        }
+    }
+    if let Some((wc, wj)) = &plan.discomfort {
+        for j in 0..n {
+            let (qn, lo, hi) = joints[j];
+            let v = discomfort(Dual2_64::from_re(fw.w[j]).derivative(), qn, lo, hi, wj[j]);
+            h += wc * v.re / DISCOMFORT_G;
+            grad[j] += wc * v.v1 / DISCOMFORT_G;
+        }
+    }
+    h
+}
