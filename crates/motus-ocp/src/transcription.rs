@@ -447,23 +447,7 @@ impl Transcription {
             // Collision clearances at every evaluation point.
             if !p.collisions.is_empty() {
                 for pf in &d.points {
-                    let vars: Vec<usize> =
-                        pf.q.iter()
-                            .flat_map(|f| f.terms.iter().map(|t| t.0 + state_offset))
-                            .collect::<std::collections::BTreeSet<_>>()
-                            .into_iter()
-                            .collect();
-                    let local: HashMap<usize, usize> =
-                        vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
-                    let q =
-                        pf.q.iter()
-                            .map(|f| {
-                                f.terms
-                                    .iter()
-                                    .map(|&(i, c)| (local[&(i + state_offset)], c))
-                                    .collect()
-                            })
-                            .collect();
+                    let (vars, q) = kinematic_inputs(&pf.q, state_offset);
                     let rows = p
                         .collisions
                         .iter()
@@ -489,25 +473,7 @@ impl Transcription {
 
             // Final end-effector targets.
             if !p.final_points.is_empty() {
-                let vars: Vec<usize> = d
-                    .end
-                    .variables()
-                    .into_iter()
-                    .map(|v| v + state_offset)
-                    .collect();
-                let local: HashMap<usize, usize> =
-                    vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
-                let q = d
-                    .end
-                    .q
-                    .iter()
-                    .map(|f| {
-                        f.terms
-                            .iter()
-                            .map(|&(i, c)| (local[&(i + state_offset)], c))
-                            .collect()
-                    })
-                    .collect();
+                let (vars, q) = kinematic_inputs(&d.end.q, state_offset);
                 let rows = (0..3 * p.final_points.len())
                     .map(|_| b.row(0.0, 0.0))
                     .collect();
@@ -1004,6 +970,28 @@ impl Transcription {
     pub fn initial_guess(&self) -> &[f64] {
         &self.x0
     }
+}
+
+/// The variables (global, sorted) that joint-position forms use, and the forms over
+/// the positions of those variables: the premap of a kinematic block.
+fn kinematic_inputs(q: &[LinearForm], state_offset: usize) -> (Vec<usize>, Vec<LocalForm>) {
+    let vars: Vec<usize> = q
+        .iter()
+        .flat_map(|f| f.terms.iter().map(|t| t.0 + state_offset))
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let local: HashMap<usize, usize> = vars.iter().enumerate().map(|(i, &g)| (g, i)).collect();
+    let forms = q
+        .iter()
+        .map(|f| {
+            f.terms
+                .iter()
+                .map(|&(i, c)| (local[&(i + state_offset)], c))
+                .collect()
+        })
+        .collect();
+    (vars, forms)
 }
 
 fn identity_forms(n: usize) -> Vec<LocalForm> {
