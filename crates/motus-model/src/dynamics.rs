@@ -107,6 +107,8 @@ pub struct Data<S> {
     /// Result of the last forward dynamics call, length n.
     pub qdd: Vec<S>,
     zeros: Vec<S>,
+    /// sin and cos of each joint's constant alpha (trigonometry is a large share of FK).
+    alpha_sin_cos: Vec<(f64, f64)>,
 }
 
 impl<S: Real> Data<S> {
@@ -164,6 +166,7 @@ impl<S: Real> Data<S> {
             mass_matrix: vec![S::zero(); n * n],
             qdd: vec![S::zero(); n],
             zeros: vec![S::zero(); n],
+            alpha_sin_cos: model.joints.iter().map(|j| j.alpha.sin_cos()).collect(),
         }
     }
 
@@ -180,7 +183,7 @@ pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
             JointKind::Prismatic => (c::<S>(joint.theta0), q[j] + joint.d0),
         };
         let (st, ct) = theta.sin_cos();
-        let (sa, ca) = joint.alpha.sin_cos();
+        let (sa, ca) = data.alpha_sin_cos[j];
         let z = S::zero();
         data.rotation[j] = M3([
             [ct, -st * ca, st * sa],
