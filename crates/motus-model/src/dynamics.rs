@@ -102,7 +102,8 @@ pub struct Data<S> {
     force: Vec<(V3<S>, V3<S>)>,
     /// Result of the last inverse dynamics call, length n.
     pub tau: Vec<S>,
-    /// Result of the last mass matrix call, row-major n x n.
+    /// Result of the last mass matrix call, row-major n x n (after [`forward_dynamics`]:
+    /// its lower Cholesky factor, which that call overwrites it with).
     pub mass_matrix: Vec<S>,
     /// Result of the last forward dynamics call, length n.
     pub qdd: Vec<S>,

@@ -358,19 +358,23 @@ fn hermite_forms(n: usize, nint: usize, i: usize, u: f64, s: f64) -> PointForms 
         -12.0 * u + 6.0,
         6.0 * u - 2.0,
     ];
-    let make = |c: [f64; 4], scale: f64, j: usize| {
+    // `vscale` = h * `scale`, given separately so that the velocity coefficient of dq at
+    // a node is exactly 1 (then an end-velocity condition is recognized as a bound).
+    let make = |c: [f64; 4], scale: f64, vscale: f64, j: usize| {
         form(vec![
             (qv(i, j), c[0] * scale),
-            (vv(i, j), c[1] * h * scale),
+            (vv(i, j), c[1] * vscale),
             (qv(i + 1, j), c[2] * scale),
-            (vv(i + 1, j), c[3] * h * scale),
+            (vv(i + 1, j), c[3] * vscale),
         ])
     };
     PointForms {
         s,
-        q: (0..n).map(|j| make(b, 1.0, j)).collect(),
-        dq: (0..n).map(|j| make(db, 1.0 / h, j)).collect(),
-        ddq: (0..n).map(|j| make(ddb, 1.0 / (h * h), j)).collect(),
+        q: (0..n).map(|j| make(b, 1.0, h, j)).collect(),
+        dq: (0..n).map(|j| make(db, 1.0 / h, 1.0, j)).collect(),
+        ddq: (0..n)
+            .map(|j| make(ddb, 1.0 / (h * h), 1.0 / h, j))
+            .collect(),
     }
 }
 
@@ -791,5 +795,23 @@ mod tests {
         assert!(Discretization::new(DiscretizationKind::Chebyshev, 2, 2, 0).is_err());
         assert!(Discretization::new(DiscretizationKind::BSpline, 2, 10, 3).is_err());
         assert!(Discretization::new(DiscretizationKind::BSpline, 2, 10, 14).is_err());
+    }
+}
+
+#[cfg(test)]
+mod hermite_bounds {
+    use super::*;
+
+    /// Regression: for N = 93 the coefficient h * (1/h) was not exactly 1, so the end
+    /// velocity conditions became rows instead of bounds and the counts changed with N.
+    #[test]
+    fn end_velocities_are_single_variables_for_every_mesh() {
+        for nint in 1..=250 {
+            let d = Discretization::new(DiscretizationKind::Hermite, 2, nint, 0).unwrap();
+            for j in 0..2 {
+                assert!(d.start.dq[j].single_variable().is_some(), "N = {nint}");
+                assert!(d.end.dq[j].single_variable().is_some(), "N = {nint}");
+            }
+        }
     }
 }
