@@ -11,13 +11,53 @@ use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
 use motus_ocp::task::{Formulation, HessianChoice, Problem};
+use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, Trajectory};
 use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolverOptions};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+
+/// Writes to stdout. A closed pipe (`motus model upper_body | head -3`) is not an error:
+/// the reader wants no more, so this and all later output is dropped and the command
+/// carries on (files are still written, the exit code is unchanged). Any other write
+/// error is returned.
+fn write_stdout(args: std::fmt::Arguments) -> Result<()> {
+    static CLOSED: AtomicBool = AtomicBool::new(false);
+    if CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    match out.write_fmt(args).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        Err(e) => Err(anyhow!("cannot write to standard output: {e}")),
+    }
+}
+
+/// `print!` through [`write_stdout`]; evaluates to `Result<()>`.
+macro_rules! out {
+    ($($arg:tt)*) => { write_stdout(format_args!($($arg)*)) };
+}
+
+/// `println!` through [`write_stdout`]; evaluates to `Result<()>`.
+macro_rules! outln {
+    ($($arg:tt)*) => { write_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
+/// `eprintln!` that never panics: when stderr is gone (`motus solve ... 2>&1 | head`)
+/// the message is dropped and the command carries on, so the result is still written.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
 
 #[derive(Parser)]
 #[command(
@@ -152,10 +192,24 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Solve) => ExitCode::from(1),
         Err(Failure::Input(e)) => {
-            eprintln!("error: {e:#}");
+            errln!("error: {}", error_text(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes, joined by ": ", leaving out a cause whose text the message
+/// already contains (library errors embed their source, e.g. a task's model error).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {
@@ -190,11 +244,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let model = result
                 .build_model(&result_dir.join("result.json"))
                 .map_err(anyhow::Error::from)?;
-            let out = output.unwrap_or(result_dir);
+            let out = output.unwrap_or_else(|| result_dir.clone());
             let files = motus_report::plot::plot_result(&result, &model, &out)
-                .map_err(anyhow::Error::from)?;
+                .with_context(|| format!("cannot plot {}", result_dir.display()))?;
             for f in files {
-                println!("{}", f.display());
+                outln!("{}", f.display())?;
             }
             Ok(())
         }
@@ -206,8 +260,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .map_err(anyhow::Error::from)?;
             let out = output.unwrap_or_else(|| result_dir.join("animation.html"));
             motus_report::animate::write_animation_html(&result, &model, &out)
-                .map_err(anyhow::Error::from)?;
-            println!("{}", out.display());
+                .with_context(|| format!("cannot animate {}", result_dir.display()))?;
+            outln!("{}", out.display())?;
             Ok(())
         }
         Command::Export {
@@ -222,22 +276,58 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .build_model(&result_dir.join("result.json"))
                 .map_err(anyhow::Error::from)?;
             let out = output.unwrap_or_else(|| result_dir.join(format!("motion.{format}")));
-            match format.as_str() {
+            let written = match format.as_str() {
                 "bvh" => {
                     if !(fps.is_finite() && fps > 0.0) {
                         return Err(anyhow!("--fps must be positive, got {fps}").into());
                     }
                     motus_report::export::write_bvh(&result, &model, &out, fps)
-                        .map_err(anyhow::Error::from)?
                 }
-                "mot" => motus_report::export::write_opensim_mot(&result, &model, &out)
-                    .map_err(anyhow::Error::from)?,
-                _ => motus_report::export::write_csv(&result, &out).map_err(anyhow::Error::from)?,
-            }
-            println!("{}", out.display());
+                "mot" => motus_report::export::write_opensim_mot(&result, &model, &out),
+                _ => motus_report::export::write_csv(&result, &out),
+            };
+            written.with_context(|| format!("cannot export {}", result_dir.display()))?;
+            outln!("{}", out.display())?;
             Ok(())
         }
     }
+}
+
+/// The largest N a task file may ask for (checked by `build_problem`); the same for
+/// `--intervals`.
+const MAX_INTERVALS: usize = 100_000;
+
+impl MethodArgs {
+    /// The method flags given on the command line, as typed (for error messages).
+    fn overrides(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        let mut add = |flag: &str, value: Option<String>| {
+            if let Some(value) = value {
+                v.push(format!("--{flag} {value}"));
+            }
+        };
+        add("formulation", self.formulation.clone());
+        add("discretization", self.discretization.clone());
+        add("intervals", self.intervals.map(|n| n.to_string()));
+        add("control-points", self.control_points.map(|n| n.to_string()));
+        add("max-iterations", self.max_iterations.map(|n| n.to_string()));
+        add("time-limit", self.time_limit.map(|t| t.to_string()));
+        add("hessian", self.hessian.clone());
+        add("tolerance", self.tolerance.map(|t| t.to_string()));
+        v
+    }
+}
+
+/// A transcription error (too few intervals, bad control points, an unsupported
+/// combination) as an input error naming the task file and the overriding flags.
+fn method_error(task: &Path, m: &MethodArgs, e: TranscriptionError) -> anyhow::Error {
+    let flags = m.overrides();
+    let with = if flags.is_empty() {
+        String::new()
+    } else {
+        format!(" (with {} from the command line)", flags.join(" "))
+    };
+    anyhow!("{}: `method`{with}: {e}", task.display())
 }
 
 /// Loads a task and applies the command-line overrides.
@@ -252,6 +342,9 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
             DiscretizationKind::parse(d).ok_or_else(|| anyhow!("unknown discretization `{d}`"))?;
     }
     if let Some(n) = m.intervals {
+        if n > MAX_INTERVALS {
+            bail!("--intervals {n} is more than {MAX_INTERVALS}");
+        }
         p.method.intervals = n;
     }
     if let Some(k) = m.control_points {
@@ -298,21 +391,15 @@ fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
 }
 
 /// Solves, returning the outcome; the transcription is built first so that bad method
-/// settings are input errors.
+/// settings are input errors (see [`method_error`]).
 fn solve(
     p: Problem,
     stop: Option<Arc<AtomicBool>>,
     guess: Option<&[f64]>,
     observer: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Outcome, Transcription)> {
+) -> Result<(Outcome, Transcription), TranscriptionError> {
     let options = solver_options(&p, stop);
-    Ok(motus_ocp::solve_problem(
-        p,
-        &PounceSolver,
-        &options,
-        guess,
-        observer,
-    )?)
+    motus_ocp::solve_problem(p, &PounceSolver, &options, guess, observer)
 }
 
 fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> ResultFile {
@@ -377,15 +464,21 @@ fn progress_printer(quiet: bool) -> impl FnMut(&IterationInfo) {
             return;
         }
         if !header {
-            eprintln!(
+            errln!(
                 "{:>5} {:>16} {:>10} {:>10}",
-                "iter", "objective", "inf_pr", "inf_du"
+                "iter",
+                "objective",
+                "inf_pr",
+                "inf_du"
             );
             header = true;
         }
-        eprintln!(
+        errln!(
             "{:>5} {:>16.9e} {:>10.2e} {:>10.2e}",
-            it.iteration, it.objective, it.primal_infeasibility, it.dual_infeasibility
+            it.iteration,
+            it.objective,
+            it.primal_infeasibility,
+            it.dual_infeasibility
         );
     }
 }
@@ -402,8 +495,35 @@ fn guess_from_result(dir: &Path, nlp: &Transcription) -> Result<Vec<f64>> {
             nlp.problem.model.dof()
         );
     }
-    let mut x = nlp.initial_guess().to_vec();
+    let file = dir.join("result.json");
     let t = r.final_time;
+    if !(t.is_finite() && t > 0.0) {
+        bail!(
+            "{}: `final_time` is {t}; a guess needs a positive final time",
+            file.display()
+        );
+    }
+    let m = traj.time.len();
+    if m < 2 || traj.time[m - 1] <= traj.time[0] {
+        bail!(
+            "{}: a guess needs a trajectory of at least two samples over a positive time, \
+             this one has {m} sample(s)",
+            file.display()
+        );
+    }
+    if let Some((i, _)) = traj
+        .q
+        .iter()
+        .zip(&traj.qd)
+        .enumerate()
+        .find(|(_, (q, qd))| q.iter().chain(qd.iter()).any(|v| !v.is_finite()))
+    {
+        bail!(
+            "{}: trajectory sample {i} has a non-finite q or qd; it cannot be a guess",
+            file.display()
+        );
+    }
+    let mut x = nlp.initial_guess().to_vec();
     if let Some(tv) = nlp.layout.time {
         x[tv] = t;
     }
@@ -434,6 +554,8 @@ fn solve_command(
     quiet: bool,
 ) -> Result<(), Failure> {
     let p = load_problem(task, m)?;
+    // Fail before a long solve, not after it, when the result cannot be written.
+    check_output_dir(output)?;
     let model = p.model.clone();
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -447,17 +569,18 @@ fn solve_command(
     }
     let initial = match guess {
         Some(dir) => {
-            let probe = Transcription::new(p.clone()).map_err(anyhow::Error::from)?;
+            let probe = Transcription::new(p.clone()).map_err(|e| method_error(task, m, e))?;
             Some(guess_from_result(dir, &probe)?)
         }
         None => None,
     };
     let mut printer = progress_printer(quiet);
-    let (outcome, nlp) = solve(p, Some(stop), initial.as_deref(), &mut printer)?;
+    let (outcome, nlp) = solve(p, Some(stop), initial.as_deref(), &mut printer)
+        .map_err(|e| method_error(task, m, e))?;
     let result = result_file(task, &model, &nlp, &outcome);
-    motus_report::result::write_result_dir(output, &result).map_err(anyhow::Error::from)?;
     let status = outcome.solution.status;
-    eprintln!(
+    // The summary comes first, so that it is not lost if the files cannot be written.
+    errln!(
         "{}: T = {:.6} s, objective = {:.9e}, {} iterations, {:.3} s, max constraint violation {:.2e}",
         status.as_str(),
         outcome.final_time,
@@ -466,12 +589,59 @@ fn solve_command(
         outcome.solution.solve_seconds,
         outcome.solution.constraint_violation
     );
-    eprintln!("wrote {}", output.join("result.json").display());
+    motus_report::result::write_result_dir(output, &result).map_err(anyhow::Error::from)?;
+    errln!("wrote {}", output.join("result.json").display());
     if status.is_success() {
+        // The solver judges convergence on its scaled problem; say so when the
+        // unscaled constraints are visibly violated (exit code unchanged).
+        let violation = outcome.solution.constraint_violation;
+        if violation > SUSPECT_VIOLATION {
+            errln!(
+                "warning: the solver reports success but the largest constraint violation is \
+                 {violation:.2e} (more than {SUSPECT_VIOLATION:e}); check the solution, or try \
+                 another discretization or fewer intervals"
+            );
+        }
         Ok(())
     } else {
-        eprintln!("hint: {}", status.hint());
+        errln!(
+            "{}: the solve did not succeed ({}); the result holds the last iterate",
+            task.display(),
+            status.as_str()
+        );
+        errln!("hint: {}", status.hint());
         Err(Failure::Solve)
+    }
+}
+
+/// Above this unscaled constraint violation a successful solve gets a warning.
+const SUSPECT_VIOLATION: f64 = 1e-3;
+
+/// Checks that `dir` is, or can become, a directory: it is a directory, or it does not
+/// exist and its nearest existing ancestor is a directory. Creates nothing.
+fn check_output_dir(dir: &Path) -> Result<()> {
+    use std::io::ErrorKind;
+    let mut path = dir;
+    loop {
+        match std::fs::metadata(path) {
+            Ok(meta) if meta.is_dir() => return Ok(()),
+            Ok(_) => bail!(
+                "{}: cannot write the result there: {} is not a directory",
+                dir.display(),
+                path.display()
+            ),
+            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {
+                match path.parent() {
+                    Some(parent) if !parent.as_os_str().is_empty() => path = parent,
+                    _ => return Ok(()),
+                }
+            }
+            Err(e) => bail!(
+                "{}: cannot write the result there: {}: {e}",
+                dir.display(),
+                path.display()
+            ),
+        }
     }
 }
 
@@ -495,45 +665,68 @@ fn compare_command(
     control_points: Option<usize>,
     csv: &Path,
 ) -> Result<(), Failure> {
-    let base = load_problem(
-        task,
-        &MethodArgs {
-            intervals,
-            control_points,
-            ..MethodArgs::default()
-        },
-    )?;
+    let args = MethodArgs {
+        intervals,
+        control_points,
+        ..MethodArgs::default()
+    };
+    let base = load_problem(task, &args)?;
+    let pairs: Vec<(Formulation, DiscretizationKind)> = Formulation::ALL
+        .into_iter()
+        .flat_map(|f| DiscretizationKind::ALL.into_iter().map(move |d| (f, d)))
+        .filter(|&(f, d)| {
+            f != Formulation::StateElimination || d == DiscretizationKind::CentralDifference
+        })
+        .collect();
+    let problem_of = |f, d| {
+        let mut p = base.clone();
+        p.method.formulation = f;
+        p.method.discretization = d;
+        p
+    };
+    // Every pair must be buildable (and the table writable) before any is solved, so
+    // that bad input is reported at once rather than after minutes of solving.
+    for &(f, d) in &pairs {
+        Transcription::new(problem_of(f, d)).map_err(|e| {
+            let pair = MethodArgs {
+                formulation: Some(f.as_str().to_string()),
+                discretization: Some(d.as_str().to_string()),
+                ..args.clone()
+            };
+            method_error(task, &pair, e)
+        })?;
+    }
+    if csv.is_dir() {
+        return Err(anyhow!("--csv {}: is a directory, not a file", csv.display()).into());
+    }
+    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+        check_output_dir(dir)?;
+    }
     let mut rows = Vec::new();
     let mut failed = false;
-    for f in Formulation::ALL {
-        for d in DiscretizationKind::ALL {
-            if f == Formulation::StateElimination && d != DiscretizationKind::CentralDifference {
-                continue;
+    for (f, d) in pairs {
+        let p = problem_of(f, d);
+        let model = p.model.clone();
+        let free = p.free_time();
+        errln!(
+            "solving {} {} ...",
+            f.as_str(),
+            if f == Formulation::StateElimination {
+                "grid"
+            } else {
+                d.as_str()
             }
-            let mut p = base.clone();
-            p.method.formulation = f;
-            p.method.discretization = d;
-            let model = p.model.clone();
-            let free = p.free_time();
-            eprintln!(
-                "solving {} {} ...",
-                f.as_str(),
-                if f == Formulation::StateElimination {
-                    "grid"
-                } else {
-                    d.as_str()
-                }
-            );
-            let (o, nlp) = solve(p, None, None, &mut |_| {})?;
-            failed |= !o.solution.status.is_success();
-            let r = result_file(task, &model, &nlp, &o);
-            rows.push(motus_report::table::ComparisonRow::from_result(
-                &r,
-                variables_description(f, d, free),
-            ));
-        }
+        );
+        let (o, nlp) =
+            solve(p, None, None, &mut |_| {}).map_err(|e| method_error(task, &args, e))?;
+        failed |= !o.solution.status.is_success();
+        let r = result_file(task, &model, &nlp, &o);
+        rows.push(motus_report::table::ComparisonRow::from_result(
+            &r,
+            variables_description(f, d, free),
+        ));
     }
-    println!("{}", motus_report::table::comparison_markdown(&rows));
+    outln!("{}", motus_report::table::comparison_markdown(&rows))?;
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -542,9 +735,9 @@ fn compare_command(
         motus_report::table::comparison_csv(&rows).as_bytes(),
     )
     .map_err(anyhow::Error::from)?;
-    eprintln!("wrote {}", csv.display());
+    errln!("wrote {}", csv.display());
     if failed {
-        eprintln!("some pairs did not solve; see the Status column");
+        errln!("some pairs did not solve; see the Status column");
         return Err(Failure::Solve);
     }
     Ok(())
@@ -552,7 +745,7 @@ fn compare_command(
 
 fn check_command(task: &Path, m: &MethodArgs) -> Result<(), Failure> {
     let p = load_problem(task, m)?;
-    let mut nlp = Transcription::new(p).map_err(anyhow::Error::from)?;
+    let mut nlp = Transcription::new(p).map_err(|e| method_error(task, m, e))?;
     let mut x = nlp.initial_guess().to_vec();
     // Move off the (often symmetric) guess deterministically so no entry vanishes by accident.
     for (i, v) in x.iter_mut().enumerate() {
@@ -565,32 +758,35 @@ fn check_command(task: &Path, m: &MethodArgs) -> Result<(), Failure> {
     };
     let report =
         motus_solve::check_derivatives(&mut nlp, &x, &options).map_err(|e| anyhow!("{e}"))?;
-    println!(
+    outln!(
         "variables {}, constraints {}, Jacobian non-zeros {}, Hessian non-zeros {}",
-        dims.variables, dims.constraints, dims.jacobian_nonzeros, dims.hessian_nonzeros
-    );
+        dims.variables,
+        dims.constraints,
+        dims.jacobian_nonzeros,
+        dims.hessian_nonzeros
+    )?;
     let show = |name: &str, part: &motus_solve::PartReport| {
         let worst = part.worst_relative.as_ref();
         match worst {
-            Some(w) => println!(
+            Some(w) => outln!(
                 "{name:<9} {} entries, worst relative error {:.2e} at ({}, {}): exact {:.9e}, finite difference {:.9e}",
                 part.compared, w.relative_error, w.row, w.col, w.exact, w.finite_difference
             ),
-            None => println!("{name:<9} {} entries", part.compared),
+            None => outln!("{name:<9} {} entries", part.compared),
         }
     };
-    show("gradient", &report.gradient);
-    show("jacobian", &report.jacobian);
+    show("gradient", &report.gradient)?;
+    show("jacobian", &report.jacobian)?;
     match &report.hessian {
-        Some(h) => show("hessian", h),
-        None => println!("hessian   not checked (L-BFGS)"),
+        Some(h) => show("hessian", h)?,
+        None => outln!("hessian   not checked (L-BFGS)")?,
     }
     let tol = 1e-5;
     if report.passes(tol) {
-        println!("ok: all derivatives agree with finite differences to {tol:e} (relative)");
+        outln!("ok: all derivatives agree with finite differences to {tol:e} (relative)")?;
         Ok(())
     } else {
-        println!("MISMATCH: some derivative differs from finite differences by more than {tol:e}");
+        outln!("MISMATCH: some derivative differs from finite differences by more than {tol:e}")?;
         Err(Failure::Solve)
     }
 }
@@ -598,21 +794,29 @@ fn check_command(task: &Path, m: &MethodArgs) -> Result<(), Failure> {
 fn model_command(name: &str) -> Result<()> {
     let model = resolve_model(name, None)?;
     let n = model.dof();
-    println!(
+    outln!(
         "model {} ({} DOF, {} links with mass, total mass {:.3} kg)",
         model.name,
         n,
         model.links.iter().filter(|l| l.mass > 0.0).count(),
         model.total_mass()
-    );
+    )?;
     if !model.description.is_empty() {
-        println!("{}", model.description);
+        outln!("{}", model.description)?;
     }
-    println!("gravity {:?} m/s^2", model.gravity);
-    println!(
+    outln!("gravity {:?} m/s^2", model.gravity)?;
+    outln!(
         "{:>3} {:<24} {:<9} {:<24} {:>8} {:>21} {:>9} {:>21} {:>8}",
-        "#", "joint", "type", "parent", "mass", "q limits", "qd max", "tau limits", "q_N"
-    );
+        "#",
+        "joint",
+        "type",
+        "parent",
+        "mass",
+        "q limits",
+        "qd max",
+        "tau limits",
+        "q_N"
+    )?;
     let fmt_pair = |a: f64, b: f64| {
         if a.is_finite() || b.is_finite() {
             format!("[{a:.3}, {b:.3}]")
@@ -630,7 +834,7 @@ fn model_command(name: &str) -> Result<()> {
         } else {
             "none".into()
         };
-        println!(
+        outln!(
             "{i:>3} {:<24} {:<9} {:<24} {:>8.3} {:>21} {:>9} {:>21} {:>8.3}",
             j.name,
             kind,
@@ -640,16 +844,18 @@ fn model_command(name: &str) -> Result<()> {
             vel,
             fmt_pair(j.tau_lower, j.tau_upper),
             j.q_natural
-        );
+        )?;
     }
     for p in &model.points {
-        println!(
+        outln!(
             "point {} on {} at {:?} m",
-            p.name, model.joints[p.link].name, p.position
-        );
+            p.name,
+            model.joints[p.link].name,
+            p.position
+        )?;
     }
     if !model.self_collision.is_empty() {
-        println!("self-collision pairs: {}", model.self_collision.len());
+        outln!("self-collision pairs: {}", model.self_collision.len())?;
     }
     // Validity report: the model loaded, so its file is valid; check the dynamics too.
     let mut data = Data::<f64>::new(&model);
@@ -658,8 +864,8 @@ fn model_command(name: &str) -> Result<()> {
     let mut chol = m.clone();
     let mut rhs = vec![1.0; n];
     match motus_model::dynamics::cholesky_solve(&mut chol, n, &mut rhs) {
-        Ok(()) => println!("valid: mass matrix positive definite at the natural posture"),
-        Err(e) => println!("warning: {e} at the natural posture (a massless chain end?)"),
+        Ok(()) => outln!("valid: mass matrix positive definite at the natural posture")?,
+        Err(e) => outln!("warning: {e} at the natural posture (a massless chain end?)")?,
     }
     Ok(())
 }
@@ -744,9 +950,9 @@ fn inverse_dynamics_command(model_name: &str, states: &Path, output: Option<&Pat
     match output {
         Some(path) => {
             motus_report::result::write_atomically(path, out.as_bytes())?;
-            eprintln!("wrote {}", path.display());
+            errln!("wrote {}", path.display());
         }
-        None => print!("{out}"),
+        None => out!("{out}")?,
     }
     Ok(())
 }

@@ -517,7 +517,8 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
                 FinalTime::Fixed(t)
             }
             (None, Some(lo), Some(hi)) => {
-                ck.finite("time.lower", &[lo, hi])?;
+                ck.finite("time.lower", &[lo])?;
+                ck.finite("time.upper", &[hi])?;
                 if lo <= 0.0 {
                     return Err(ck.err("time.lower", format!("must be positive, got {lo}")));
                 }

@@ -151,7 +151,9 @@ impl SolveStatus {
             Self::MaxIterations => {
                 "raise the iteration limit (--max-iterations) or start from a better initial guess"
             }
-            Self::MaxTime => "raise the time limit or start from a better initial guess",
+            Self::MaxTime => {
+                "raise the time limit (--time-limit) or start from a better initial guess"
+            }
             Self::LocallyInfeasible => {
                 "the constraints could not be satisfied from this start; check bounds and \
                  targets for contradictions or try another initial guess"

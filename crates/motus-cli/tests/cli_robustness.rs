@@ -1,0 +1,497 @@
+//! The command line under failure: usage errors, solves that do not succeed, iteration
+//! and time limits, Ctrl-C, atomic and deterministic output, closed pipes.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn motus() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motus"))
+}
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
+
+fn run(args: &[&str]) -> Output {
+    motus().args(args).output().expect("run motus")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn result_json(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("result.json"))
+        .unwrap_or_else(|e| panic!("no result.json in {}: {e}", dir.display()));
+    serde_json::from_str(&text).expect("result.json parses")
+}
+
+fn assert_no_panic(o: &Output) {
+    let e = stderr(o);
+    assert!(!e.contains("panicked"), "a panic:\n{e}");
+}
+
+/// Solves an example quietly into `out`, returning the process output.
+fn solve(task: &str, out: &Path, extra: &[&str]) -> Output {
+    let task = repo(task);
+    let mut args = vec!["solve", task.to_str().unwrap(), "--quiet", "--output"];
+    args.push(out.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert_no_panic(&o);
+    o
+}
+
+#[test]
+fn usage_errors_exit_2_and_help_exits_0() {
+    let case1 = repo("examples/arm/case1.toml");
+    let case1 = case1.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let usage: &[&[&str]] = &[
+        &[],
+        &["frobnicate"],
+        &["solve"],
+        &["solve", case1, "--bogus"],
+        &["solve", case1, "--intervals", "many"],
+        &["solve", case1, "--intervals", "-3"],
+        &["solve", case1, "--formulation", "shooting"],
+        &["solve", case1, "--discretization", "spline"],
+        &["solve", case1, "--hessian", "bfgs"],
+        &["export", out, "--format", "fbx"],
+    ];
+    for args in usage {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "motus {args:?}\n{}", stderr(&o));
+        assert_no_panic(&o);
+        assert!(!stderr(&o).is_empty(), "motus {args:?} printed nothing");
+    }
+    // Values clap accepts but the CLI rejects: exit 2 before anything is solved.
+    let invalid: &[(&[&str], &str)] = &[
+        (
+            &["--time-limit=-1"],
+            "--time-limit must be a positive number",
+        ),
+        (
+            &["--time-limit", "nan"],
+            "--time-limit must be a positive number",
+        ),
+        (&["--tolerance", "0"], "--tolerance must be positive"),
+        (&["--tolerance", "inf"], "--tolerance must be positive"),
+        (
+            &["--intervals", "200000"],
+            "--intervals 200000 is more than 100000",
+        ),
+        (
+            &["--intervals", "1"],
+            "(with --intervals 1 from the command line): `intervals` must be at least 2",
+        ),
+        (
+            &["--discretization", "bspline", "--control-points", "3"],
+            "`control_points` must be at least 4",
+        ),
+        (
+            &["--formulation", "sve", "--intervals", "0"],
+            "`intervals` must be at least 1",
+        ),
+    ];
+    for (flags, message) in invalid {
+        let mut args = vec!["solve", case1, "-o", out];
+        args.extend_from_slice(flags);
+        let o = run(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "motus {args:?}\n{e}");
+        assert_no_panic(&o);
+        assert!(
+            e.contains(message),
+            "motus {args:?}: expected {message:?} in\n{e}"
+        );
+        assert!(!e.contains("iter"), "motus {args:?} started solving:\n{e}");
+        assert!(!Path::new(out).exists(), "motus {args:?} created {out}");
+    }
+    for args in [
+        &["--help"][..],
+        &["-h"],
+        &["--version"],
+        &["-V"],
+        &["help"],
+        &["help", "solve"],
+        &["solve", "--help"],
+        &["model", "--help"],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(0), "motus {args:?}\n{}", stderr(&o));
+        assert!(!o.stdout.is_empty(), "motus {args:?} printed nothing");
+    }
+    let v = run(&["--version"]);
+    assert!(String::from_utf8_lossy(&v.stdout).starts_with("motus "));
+}
+
+#[test]
+fn unwritable_output_is_rejected_before_solving() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a directory").unwrap();
+    for out in [file.clone(), file.join("sub")] {
+        let o = solve("examples/arm/case1.toml", &out, &[]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(e.contains("is not a directory"), "{e}");
+        assert!(e.contains("a-file"), "{e}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a directory");
+}
+
+#[test]
+fn unreachable_target_is_rejected_before_solving() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let task = repo("tests/bad-inputs/task-unreachable-target.toml");
+    // Not quiet: no progress line may appear, the solve must not start.
+    let o = run(&["solve", task.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("task-unreachable-target.toml: `final.points[0].position`"),
+        "{e}"
+    );
+    assert!(e.contains("unreachable"), "{e}");
+    assert!(!e.contains("iter"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_solve_that_cannot_succeed_exits_1_with_the_last_iterate() {
+    let dir = tempfile::tempdir().unwrap();
+    for task in [
+        "tests/bad-inputs/task-weak-torques.toml",
+        "tests/bad-inputs/task-point-bound-contradicts-target.toml",
+    ] {
+        let out = dir.path().join(Path::new(task).file_stem().unwrap());
+        let o = solve(task, &out, &[]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{task}\n{e}");
+        assert!(e.contains("hint: "), "{e}");
+        let r = result_json(&out);
+        let status = r["status"].as_str().unwrap();
+        assert!(!status.starts_with("solved"), "{task}: {status}");
+        assert!(r["message"].as_str().unwrap().contains(status));
+        assert!(r["constraint_violation"].as_f64().unwrap() > 0.0, "{task}");
+        let q = r["trajectory"]["q"].as_array().unwrap();
+        assert!(q.len() > 1);
+        // The trajectory starts at the task's initial posture.
+        let q0: Vec<f64> = q[0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!(
+            (q0[0] - 0.0).abs() < 1e-9 && (q0[1] + 2.0).abs() < 1e-9,
+            "{q0:?}"
+        );
+    }
+}
+
+#[test]
+fn iteration_and_time_limits_end_the_solve_with_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("iterations");
+    let o = solve("examples/arm/case2.toml", &out, &["--max-iterations", "3"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("hint: ") && e.contains("--max-iterations"),
+        "{e}"
+    );
+    let r = result_json(&out);
+    assert_eq!(r["status"], "max_iterations");
+    assert!(r["iterations"].as_u64().unwrap() <= 3);
+    assert!(!r["trajectory"]["time"].as_array().unwrap().is_empty());
+
+    let out = dir.path().join("time");
+    let o = solve(
+        "examples/arm/case2.toml",
+        &out,
+        &["--time-limit", "0.001", "--intervals", "400"],
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("hint: "), "{e}");
+    assert_eq!(result_json(&out)["status"], "max_time");
+}
+
+/// Reads the child's stderr lines into a channel (so a full pipe never blocks it).
+fn stderr_lines(child: &mut std::process::Child) -> std::sync::mpsc::Receiver<String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let err = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+fn wait_with_timeout(child: &mut std::process::Child, limit: Duration) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("motus did not exit within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_the_solve_and_writes_the_current_iterate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let task = repo("examples/arm/case2.toml");
+    // About 1 s per iteration and 2.5 minutes in all.
+    let mut child = motus()
+        .args([
+            "solve",
+            task.to_str().unwrap(),
+            "--formulation",
+            "sve",
+            "--intervals",
+            "200",
+        ])
+        .arg("--output")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = stderr_lines(&mut child);
+    // The handler is installed before the solve starts: wait for the first progress line.
+    let mut seen = Vec::new();
+    loop {
+        match lines.recv_timeout(Duration::from_secs(60)) {
+            Ok(line) => {
+                let first_iteration = line.trim_start().starts_with("0 ");
+                seen.push(line);
+                if first_iteration {
+                    break;
+                }
+            }
+            Err(_) => {
+                let _ = child.kill();
+                panic!("no progress line from motus:\n{}", seen.join("\n"));
+            }
+        }
+    }
+    std::thread::sleep(Duration::from_millis(1000));
+    let pid = child.id().to_string();
+    let kill = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+    assert!(kill.success());
+    let status = wait_with_timeout(&mut child, Duration::from_secs(60));
+    let rest: Vec<String> = lines.try_iter().collect();
+    let e = format!("{}\n{}", seen.join("\n"), rest.join("\n"));
+    assert_eq!(status.code(), Some(1), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(e.contains("hint: stopped on request"), "{e}");
+    let r = result_json(&out);
+    assert_eq!(r["status"], "user_stop", "{e}");
+    assert_eq!(r["formulation"], "sve");
+    assert!(r["trajectory"]["time"].as_array().unwrap().len() > 1);
+    assert!(
+        std::fs::read_dir(&out).unwrap().count() == 2,
+        "only result.json and trajectory.csv"
+    );
+}
+
+#[test]
+fn a_second_solve_replaces_the_files_atomically() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = solve("examples/arm/case1.toml", &out, &["--intervals", "10"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(result_json(&out)["intervals"], 10);
+    let csv_before = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let o = solve("examples/arm/case1.toml", &out, &["--intervals", "20"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(result_json(&out)["intervals"], 20);
+    let csv_after = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    // 10 N + 1 samples, at least 101.
+    assert_eq!(csv_before.lines().count(), 1 + 101);
+    assert_eq!(csv_after.lines().count(), 1 + 201);
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["result.json", "trajectory.csv"],
+        "no temporary files"
+    );
+}
+
+/// result.json without its `solve_seconds` line, the only one that may differ.
+fn without_solve_seconds(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("result.json")).unwrap();
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.contains("\"solve_seconds\":"))
+        .collect();
+    assert_eq!(
+        kept.len() + 1,
+        text.lines().count(),
+        "one solve_seconds line"
+    );
+    kept.join("\n")
+}
+
+#[test]
+fn the_same_task_and_options_give_identical_results() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, flags) in [
+        &["--intervals", "20"][..],
+        &[
+            "--formulation",
+            "dc",
+            "--discretization",
+            "hermite",
+            "--intervals",
+            "10",
+        ],
+        &["--formulation", "sve", "--intervals", "10"],
+        &[
+            "--discretization",
+            "bspline",
+            "--intervals",
+            "20",
+            "--control-points",
+            "10",
+        ],
+        &[
+            "--discretization",
+            "chebyshev",
+            "--intervals",
+            "12",
+            "--max-iterations",
+            "4",
+        ],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let a = dir.path().join(format!("a{i}"));
+        let b = dir.path().join(format!("b{i}"));
+        let oa = solve("examples/arm/case2.toml", &a, flags);
+        let ob = solve("examples/arm/case2.toml", &b, flags);
+        assert_eq!(oa.status.code(), ob.status.code(), "{flags:?}");
+        assert!(oa.status.code() == Some(0) || flags.contains(&"--max-iterations"));
+        assert!(
+            without_solve_seconds(&a) == without_solve_seconds(&b),
+            "{flags:?}: result.json differs between two identical solves"
+        );
+        assert_eq!(
+            std::fs::read(a.join("trajectory.csv")).unwrap(),
+            std::fs::read(b.join("trajectory.csv")).unwrap(),
+            "{flags:?}: trajectory.csv differs"
+        );
+    }
+}
+
+#[test]
+fn a_closed_stdout_is_not_an_error() {
+    // `motus model upper_body | head -3`: the reader goes away before motus writes.
+    for args in [
+        &["model", "upper_body"][..],
+        &["model", "two_link_arm"],
+        &["--help"],
+    ] {
+        let mut child = motus()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "motus {args:?}\n{}", stderr(&o));
+        assert_no_panic(&o);
+    }
+    // Through a real `head`, as a user types it.
+    if Command::new("sh")
+        .arg("-c")
+        .arg("true")
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        let exe = env!("CARGO_BIN_EXE_motus");
+        let o = Command::new("sh")
+            .arg("-c")
+            .arg(format!("'{exe}' model upper_body | head -3"))
+            .output()
+            .unwrap();
+        assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 3);
+        assert_no_panic(&o);
+    }
+}
+
+#[test]
+fn a_closed_stderr_loses_nothing() {
+    // `motus solve ... 2>&1 | head -1`: progress lines meet a closed pipe; the solve
+    // goes on and the result is written.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let task = repo("examples/arm/case1.toml");
+    let mut child = motus()
+        .args([
+            "solve",
+            task.to_str().unwrap(),
+            "--intervals",
+            "20",
+            "--output",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    let status = wait_with_timeout(&mut child, Duration::from_secs(60));
+    assert_eq!(status.code(), Some(0));
+    assert_eq!(result_json(&out)["status"], "solved");
+}
+
+#[test]
+fn compare_rejects_a_bad_method_before_solving_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("table.csv");
+    let task = repo("examples/arm/case1.toml");
+    // N = 2 leaves room for at most 5 control points; the file asks for 28.
+    let o = run(&[
+        "compare",
+        task.to_str().unwrap(),
+        "--intervals",
+        "2",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert_no_panic(&o);
+    assert!(e.contains("case1.toml: `method`"), "{e}");
+    assert!(e.contains("--discretization bspline"), "{e}");
+    assert!(e.contains("`control_points` must be at least 4"), "{e}");
+    assert!(!e.contains("solving"), "{e}");
+    assert!(!csv.exists());
+}
