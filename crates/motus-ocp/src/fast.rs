@@ -75,6 +75,8 @@ pub struct FastPlan {
     effort: Option<(f64, Vec<f64>)>,
     displacement: Option<(f64, Vec<f64>)>,
     discomfort: Option<(f64, Vec<f64>)>,
+    /// (q^N, q^L, q^U) of every joint.
+    joints: Vec<(f64, f64, f64)>,
 }
 
 /// Scratch space for the fast path, one per transcription.
@@ -166,6 +168,12 @@ impl FastPlan {
             effort,
             displacement,
             discomfort: disc,
+            joints: p
+                .model
+                .joints
+                .iter()
+                .map(|j| (j.q_natural, j.q_lower, j.q_upper))
+                .collect(),
         })
     }
 
@@ -251,11 +259,10 @@ impl FastPlan {
             }
         }
         if let Some(c) = block.outputs.objective_weight {
-            let joints = joint_data(block);
             let mut grad = std::mem::take(&mut fw.hw);
             grad.clear();
             grad.resize(wd, 0.0);
-            let h = objective_with(self, fw, &joints, &mut grad);
+            let h = objective_with(self, fw, &self.joints, &mut grad);
             values[rows] = c * t * h;
             for a in 0..wd {
                 fw.dy[rows * wd + a] = c * t * grad[a];
@@ -374,9 +381,11 @@ impl FastPlan {
         }
         if sigma != 0.0 {
             // sigma c (T Hess h + e_T grad h^T + grad h e_T^T), Hess h without effort's tau'' part.
-            let joints = joint_data(block);
-            let mut grad = vec![0.0; wd];
-            objective_with(self, fw, &joints, &mut grad);
+            let joints = &self.joints;
+            let mut grad = std::mem::take(&mut fw.gz);
+            grad.clear();
+            grad.resize(wd, 0.0);
+            objective_with(self, fw, joints, &mut grad);
             if let Some((we, s2)) = &self.effort {
                 match self.tau {
                     Some(ts) => {
@@ -418,6 +427,7 @@ impl FastPlan {
                     fw.hw[a * wd + ti] += dt_obj * grad[a];
                 }
             }
+            fw.gz = grad;
         }
         // H_x = A^T H_w A, lower triangle packed.
         for a in 0..wd {
@@ -436,17 +446,6 @@ impl FastPlan {
             }
         }
     }
-}
-
-/// (q^N, q^L, q^U) of every joint.
-fn joint_data(block: &PointBlock) -> Vec<(f64, f64, f64)> {
-    block
-        .problem
-        .model
-        .joints
-        .iter()
-        .map(|j| (j.q_natural, j.q_lower, j.q_upper))
-        .collect()
 }
 
 /// h (without the factor c T) and its gradient in w, added into `grad`.

@@ -20,9 +20,6 @@ link = { mass = 1.0, inertia = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] }
 "#;
 
 fn slider_task(formulation: &str, discretization: &str) -> motus_ocp::Problem {
-    let dir = std::env::temp_dir().join(format!("motus-slider-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("slider.toml"), SLIDER_MODEL).unwrap();
     let task = format!(
         r#"
 model = "slider.toml"
@@ -44,8 +41,7 @@ intervals = 40
 control_points = 23
 "#
     );
-    let spec: TaskSpec = toml::from_str(&task).unwrap();
-    build_problem(&spec, "slider-task.toml", &dir).unwrap()
+    common::problem_with_model_file("slider.toml", SLIDER_MODEL, &task)
 }
 
 #[test]

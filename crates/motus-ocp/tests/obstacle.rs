@@ -2,9 +2,10 @@
 //! must pass a sphere that sits on the path of the default (straight-in-joint-space)
 //! guess.
 
+mod common;
+
 use motus_ocp::collision::{shape_distance, CollisionCheck};
-use motus_ocp::task::build_problem;
-use motus_ocp::{solve_problem, TaskSpec, Transcription};
+use motus_ocp::{solve_problem, Transcription};
 use motus_solve::{check_derivatives, CheckOptions, PounceSolver, SolverOptions};
 
 const ARM_WITH_SHAPES: &str = r#"
@@ -33,9 +34,6 @@ link = "elbow"
 "#;
 
 fn task(formulation: &str, discretization: &str) -> motus_ocp::Problem {
-    let dir = std::env::temp_dir().join(format!("motus-obstacle-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("arm.toml"), ARM_WITH_SHAPES).unwrap();
     let text = format!(
         r#"
 model = "arm.toml"
@@ -61,8 +59,7 @@ intervals = 30
 control_points = 15
 "#
     );
-    let spec: TaskSpec = toml::from_str(&text).unwrap();
-    build_problem(&spec, "obstacle-task.toml", &dir).unwrap()
+    common::problem_with_model_file("arm.toml", ARM_WITH_SHAPES, &text)
 }
 
 #[test]

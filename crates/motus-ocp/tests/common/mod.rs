@@ -64,3 +64,14 @@ pub fn pairs() -> Vec<(Formulation, DiscretizationKind)> {
         (DifferentialInclusion, Chebyshev),
     ]
 }
+
+/// Writes `model_toml` as `model_file` into a fresh temporary directory and builds the
+/// task `task_toml` (which refers to the model by that file name) from there.
+pub fn problem_with_model_file(model_file: &str, model_toml: &str, task_toml: &str) -> Problem {
+    let dir =
+        std::env::temp_dir().join(format!("motus-test-{}-{}", std::process::id(), model_file));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(model_file), model_toml).unwrap();
+    let spec: motus_ocp::TaskSpec = toml::from_str(task_toml).unwrap();
+    motus_ocp::task::build_problem(&spec, "test-task.toml", &dir).unwrap()
+}
