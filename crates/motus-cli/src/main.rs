@@ -346,6 +346,11 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
             bail!("--intervals {n} is more than {MAX_INTERVALS}");
         }
         p.method.intervals = n;
+        // A coarser --intervals than the file's B-spline control points allow falls
+        // back to the default count for the new mesh rather than failing.
+        if m.control_points.is_none() && p.method.control_points.is_some_and(|k| k > n + 3) {
+            p.method.control_points = None;
+        }
     }
     if let Some(k) = m.control_points {
         p.method.control_points = Some(k);

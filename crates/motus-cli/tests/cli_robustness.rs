@@ -477,7 +477,8 @@ fn compare_rejects_a_bad_method_before_solving_anything() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("table.csv");
     let task = repo("examples/arm/case1.toml");
-    // N = 2 leaves room for at most 5 control points; the file asks for 28.
+    // N = 2 is too coarse for Chebyshev (at least 3); the check runs before any solve.
+    // (The file's 28 B-spline control points fall back to the default for N = 2.)
     let o = run(&[
         "compare",
         task.to_str().unwrap(),
@@ -490,8 +491,8 @@ fn compare_rejects_a_bad_method_before_solving_anything() {
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert_no_panic(&o);
     assert!(e.contains("case1.toml: `method`"), "{e}");
-    assert!(e.contains("--discretization bspline"), "{e}");
-    assert!(e.contains("`control_points` must be at least 4"), "{e}");
+    assert!(e.contains("--discretization chebyshev"), "{e}");
+    assert!(e.contains("`intervals` must be at least 3"), "{e}");
     assert!(!e.contains("solving"), "{e}");
     assert!(!csv.exists());
 }
