@@ -3,14 +3,14 @@
 //! model-building path, must match every stored value to 1e-9.
 
 mod common;
+mod trees;
 
 use common::reference_json;
 use motus_model::dynamics::{
     forward_kinematics, inverse_dynamics, kinetic_energy, mass_matrix, point_jacobian,
     point_position, potential_energy,
 };
-use motus_model::file::{build_model, InertiaSpec, JointSpec, LinkSpec, ModelSpec, PointSpec};
-use motus_model::{Data, ExternalForce, JointKind, Model};
+use motus_model::{Data, ExternalForce};
 use serde_json::Value;
 
 fn f(v: &Value) -> f64 {
@@ -22,76 +22,6 @@ fn vec_of(v: &Value) -> Vec<f64> {
 fn arr3(v: &Value) -> [f64; 3] {
     let x = vec_of(v);
     [x[0], x[1], x[2]]
-}
-
-fn reference_model(root: &Value) -> Model {
-    let m = &root["model"];
-    let joints_json = m["joints"].as_array().unwrap();
-    let name_of = |i: i64| {
-        joints_json[i as usize]["name"]
-            .as_str()
-            .unwrap()
-            .to_string()
-    };
-    let joints = joints_json
-        .iter()
-        .map(|j| {
-            let inertia = j["inertia"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(arr3)
-                .collect::<Vec<_>>();
-            JointSpec {
-                name: j["name"].as_str().unwrap().to_string(),
-                kind: if j["type"] == "prismatic" {
-                    JointKind::Prismatic
-                } else {
-                    JointKind::Revolute
-                },
-                parent: match j["parent"].as_i64().unwrap() {
-                    -1 => None,
-                    p => Some(name_of(p)),
-                },
-                theta0: f(&j["theta0"]),
-                d0: f(&j["d0"]),
-                a: f(&j["a"]),
-                alpha: f(&j["alpha"]),
-                limits: None,
-                velocity_limit: None,
-                torque_limits: None,
-                q_natural: f(&j["qN"]),
-                stiffness: f(&j["K"]),
-                link: Some(LinkSpec {
-                    mass: f(&j["mass"]),
-                    com: arr3(&j["com"]),
-                    inertia: InertiaSpec::Matrix([inertia[0], inertia[1], inertia[2]]),
-                    shapes: vec![],
-                }),
-            }
-        })
-        .collect();
-    let points = m["tips"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| PointSpec {
-            name: t["name"].as_str().unwrap().to_string(),
-            link: name_of(t["link"].as_i64().unwrap()),
-            position: arr3(&t["point"]),
-        })
-        .collect();
-    let spec = ModelSpec {
-        name: m["name"].as_str().unwrap().to_string(),
-        description: String::new(),
-        gravity: arr3(&m["gravity"]),
-        reference_stature: None,
-        reference_mass: None,
-        joints,
-        points,
-        self_collision: vec![],
-    };
-    build_model(&spec, "dh_chain_7dof.json").expect("valid reference model")
 }
 
 fn assert_close(what: &str, id: i64, got: &[f64], want: &[f64]) {
@@ -108,7 +38,8 @@ fn assert_close(what: &str, id: i64, got: &[f64], want: &[f64]) {
 #[test]
 fn every_reference_value_matches() {
     let root = reference_json("dh_chain_7dof.json");
-    let model = reference_model(&root);
+    // Built through the model-file path (ModelSpec -> build_model) by the shared helper.
+    let model = trees::reference_chain();
     let n = model.dof();
     assert_eq!(n, 7);
     let mut data = Data::<f64>::new(&model);
