@@ -182,7 +182,15 @@ impl FastPlan {
     }
 
     /// Evaluates w, the torques and dtau/dw.
-    fn first_order(&self, block: &PointBlock, x: &[f64], fw: &mut FastWork) -> f64 {
+    /// With `derivatives` false only w, q, qd and qdd are evaluated (the Hessian needs
+    /// torques and dtau/dw only for the effort of differential inclusion).
+    fn first_order(
+        &self,
+        block: &PointBlock,
+        x: &[f64],
+        fw: &mut FastWork,
+        derivatives: bool,
+    ) -> f64 {
         let n = self.n;
         let wd = self.width;
         fw.w.clear();
@@ -199,6 +207,9 @@ impl FastPlan {
         fw.qdd.clear();
         fw.qdd
             .extend(fw.w[2 * n..3 * n].iter().map(|v| v / (t * t)));
+        if !derivatives {
+            return t;
+        }
         let model = &block.problem.model;
         let d = inverse_dynamics_derivatives(
             model,
@@ -241,7 +252,7 @@ impl FastPlan {
         let n = self.n;
         let wd = self.width;
         let ni = block.inputs;
-        let t = self.first_order(block, x, fw);
+        let t = self.first_order(block, x, fw, true);
         let rows = self.rows(block);
         let outputs = rows + usize::from(block.outputs.objective_weight.is_some());
         fw.dy.clear();
@@ -296,13 +307,14 @@ impl FastPlan {
     ) {
         let n = self.n;
         let wd = self.width;
-        let t = self.first_order(block, x, fw);
         let rows = self.rows(block);
         let sigma = if block.outputs.objective_weight.is_some() {
             weights[rows]
         } else {
             0.0
         };
+        let effort_di = self.effort.is_some() && self.tau.is_none() && sigma != 0.0;
+        let t = self.first_order(block, x, fw, effort_di);
         let c = block.outputs.objective_weight.unwrap_or(0.0);
         // Weights mu of the torques' second derivatives.
         fw.mu.clear();
@@ -315,7 +327,7 @@ impl FastPlan {
             }
         }
         let (obj_scale_t, dt_obj) = (sigma * c * t, sigma * c);
-        if let (Some((we, s2)), None) = (&self.effort, self.tau) {
+        if let (Some((we, s2)), true) = (&self.effort, effort_di) {
             for j in 0..n {
                 fw.mu[j] += obj_scale_t * 2.0 * we * s2[j] * fw.tau[j];
             }
