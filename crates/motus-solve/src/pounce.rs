@@ -11,6 +11,7 @@ use crate::solver::{
     max_violation, HessianMode, IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions,
     WarmStart,
 };
+use pounce_feral::FeralSolverInterface;
 use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
 use pounce_rs::{
     ApplicationReturnStatus, BoundsInfo, IndexStyle, IpoptApplication, IpoptCq, IpoptData,
@@ -69,6 +70,10 @@ impl NlpSolver for PounceSolver {
             return solution;
         }
         let mut app = IpoptApplication::new();
+        // FERAL's rayon-parallel factor costs more in thread wake-ups than it
+        // saves on KKT systems of this size: serial was 25 % faster on the arm
+        // (N = 50 to 1000) and no slower on the 30-DOF reach.
+        app.set_linear_backend_factory(Box::new(|_| Box::new(FeralSolverInterface::serial())));
         if configure(&mut app, options, &problem).is_err() {
             return problem.unsolved(nlp, SolveStatus::Failed);
         }
