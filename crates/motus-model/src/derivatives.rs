@@ -17,7 +17,8 @@
 //!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian);
 //! * [`point_jacobian_ad`] (a check of the analytic
 //!   [`point_jacobian`]) and [`point_weighted_hessian`]
-//!   (second derivatives of w . x(q) for a point x fixed on a link);
+//!   (second derivatives of w . x(q) for a point x fixed on a link, by dual numbers;
+//!   [`point_weighted_hessian_add`] is the closed form used in the transcriptions);
 //! * independent references, slower, for tests: [`inverse_dynamics_derivatives_ad`]
 //!   (forward-mode AD of the generic RNEA with [`Dual`] = `DualSVec64<8>`, 8 of the 2n
 //!   directions (q, qd) per pass, and M from the CRBA) and
@@ -116,8 +117,8 @@
 //! 7-DOF reference chain and random trees of up to 40 joints.
 
 use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position, Data,
-    ExternalForce,
+    forward_kinematics, inverse_dynamics, joint_axis, mass_matrix, point_jacobian, point_position,
+    Data, ExternalForce,
 };
 use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
@@ -1067,5 +1068,53 @@ pub fn point_weighted_hessian(
             out[r * n + col] = v;
             out[col * n + r] = v;
         }
+    }
+}
+
+/// Adds the Hessian of `g . x(q)` into `out` (n x n, row-major,
+/// symmetric), x the world position of a point fixed on `link`, in closed form. With
+/// J_j the point's Jacobian column of joint j (`z_j x (x - o_j)` revolute, `z_j`
+/// prismatic), for i an ancestor of j or j itself on the point's chain:
+///
+/// ```text
+/// d^2 x / dq_i dq_j = z_i x J_j   (i revolute),   0   (i prismatic)
+/// ```
+///
+/// because q_i turns everything beyond it rigidly about z_i, and a translation changes
+/// no direction. O(L^2) for a chain of L joints, no allocation; the dual-number
+/// [`point_weighted_hessian`] is its reference. Needs [`forward_kinematics`].
+pub fn point_weighted_hessian_add(
+    model: &Model,
+    data: &Data<f64>,
+    link: usize,
+    point: &[f64; 3],
+    g: &[f64; 3],
+    out: &mut [f64],
+) {
+    let n = model.dof();
+    assert_eq!(out.len(), n * n, "out must have length n^2");
+    let x = point_position(data, link, point);
+    let g = V3(*g);
+    let mut below = Some(link);
+    while let Some(j) = below {
+        let (zj, oj) = joint_axis(model, data, j);
+        let column = match model.joints[j].kind {
+            JointKind::Revolute => zj.cross(&(x - oj)),
+            JointKind::Prismatic => zj,
+        };
+        let mut above = Some(j);
+        while let Some(i) = above {
+            if model.joints[i].kind == JointKind::Revolute {
+                // g . (z_i x J_j) = J_j . (g x z_i)
+                let (zi, _) = joint_axis(model, data, i);
+                let h = column.dot(&g.cross(&zi));
+                out[i * n + j] += h;
+                if i != j {
+                    out[j * n + i] += h;
+                }
+            }
+            above = model.joints[i].parent;
+        }
+        below = model.joints[j].parent;
     }
 }

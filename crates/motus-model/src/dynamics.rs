@@ -212,7 +212,7 @@ pub fn point_position<S: Real>(data: &Data<S>, link: usize, point: &[f64; 3]) ->
 }
 
 /// World z axis and origin of the frame a joint moves in (its parent's frame).
-fn joint_axis<S: Real>(model: &Model, data: &Data<S>, j: usize) -> (V3<S>, V3<S>) {
+pub(crate) fn joint_axis<S: Real>(model: &Model, data: &Data<S>, j: usize) -> (V3<S>, V3<S>) {
     match model.joints[j].parent {
         None => (V3::from_f64([0.0, 0.0, 1.0]), V3::zero()),
         Some(p) => (data.world_rotation[p].col(2), data.world_translation[p]),

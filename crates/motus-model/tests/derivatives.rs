@@ -9,7 +9,7 @@ use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
     inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_hessian,
     inverse_dynamics_weighted_hessian_hyperdual, point_jacobian_ad, point_weighted_hessian,
-    DerivativeWorkspace, InverseDynamicsDerivatives,
+    point_weighted_hessian_add, DerivativeWorkspace, InverseDynamicsDerivatives,
 };
 use motus_model::dynamics::{
     forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position,
@@ -347,7 +347,7 @@ fn weighted_hessian_matches_finite_differences_and_hyper_duals_on_fixed_models()
 }
 
 #[test]
-fn point_jacobian_and_hessian_match_ad_and_finite_differences() {
+fn point_jacobian_and_hessians_match_ad_and_finite_differences() {
     let mut rng = Rng(4);
     for model in fixed_models() {
         let n = model.dof();
@@ -372,6 +372,18 @@ fn point_jacobian_and_hessian_match_ad_and_finite_differences() {
                 ];
                 let mut hess = vec![0.0; n * n];
                 point_weighted_hessian(&model, &mut ws, &q, link, &p, &w, &mut hess);
+                // The closed form against the dual numbers (it adds into its output).
+                forward_kinematics(&model, &mut data, &q);
+                let mut closed = vec![1.0; n * n];
+                point_weighted_hessian_add(&model, &data, link, &p, &w, &mut closed);
+                closed.iter_mut().for_each(|v| *v -= 1.0);
+                assert_matrix_close(
+                    "point Hessian closed form vs AD",
+                    &model,
+                    &closed,
+                    &hess,
+                    1e-12,
+                );
                 // Against central differences of the analytic Jacobian.
                 let wj = |q: &[f64], data: &mut Data<f64>| {
                     forward_kinematics(&model, data, q);

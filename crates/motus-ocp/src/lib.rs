@@ -7,6 +7,7 @@
 //! * [`blocks`], [`shooting`]: the nonlinear pieces (inverse dynamics at a point,
 //!   end-effector targets, forward integration for state variable elimination);
 //! * [`ad`]: exact Jacobians and Hessians of those pieces by forward-mode AD;
+//! * [`fast`], [`kinematic`]: closed-form derivatives of the point and kinematic blocks;
 //! * [`transcription`]: the NLP (variables, bounds, sparsity, evaluations);
 //! * [`solve`]: solving, and the continuous trajectory reconstructed from a solution.
 
@@ -15,6 +16,7 @@ pub mod blocks;
 pub mod collision;
 pub mod discretization;
 pub mod fast;
+pub mod kinematic;
 pub mod shooting;
 pub mod solve;
 pub mod task;

@@ -18,6 +18,7 @@ use crate::blocks::{LocalForm, PointBlock, PointOutputs, TargetBlock};
 use crate::collision::CollisionBlock;
 use crate::discretization::{Discretization, DiscretizationKind, LinearForm, PointForms};
 use crate::fast::{FastPlan, FastWork};
+use crate::kinematic::KinematicWork;
 use crate::shooting::ShootingBlock;
 use crate::task::{FinalTime, Formulation, HessianChoice, Problem, Term};
 use motus_solve::{EvalError, Nlp, NlpDims};
@@ -137,6 +138,7 @@ pub struct Transcription {
     s1: Scratch<D1>,
     s2: Scratch<D2>,
     fw: FastWork,
+    kw: KinematicWork,
     ad: AdBuffers,
     local_tmp: Vec<f64>,
     local_x: Vec<f64>,
@@ -632,6 +634,7 @@ impl Transcription {
             s1: Scratch::new(&p.model),
             s2: Scratch::new(&p.model),
             fw: FastWork::new(&p.model),
+            kw: KinematicWork::new(&p.model),
             local_tmp: vec![],
             ad: AdBuffers::default(),
             local_x: vec![],
@@ -843,6 +846,19 @@ impl Transcription {
                     &mut self.local_y,
                     &mut self.local_jac,
                     &mut self.fw,
+                ),
+                (BlockFn::Collision(cb), _) => cb.jacobian_closed_form(
+                    &self.local_x,
+                    &mut self.local_y,
+                    &mut self.local_jac,
+                    &mut self.kw,
+                    &mut self.s1,
+                ),
+                (BlockFn::Target(tb), _) => tb.jacobian_closed_form(
+                    &self.local_x,
+                    &mut self.local_y,
+                    &mut self.local_jac,
+                    &mut self.kw,
                 ),
                 _ => jacobian(
                     &blk.f,
@@ -1134,6 +1150,20 @@ impl Nlp for Transcription {
                     &self.local_w,
                     &mut self.local_h,
                     &mut self.fw,
+                ),
+                (BlockFn::Collision(cb), _) => cb.hessian_closed_form(
+                    &self.local_x,
+                    &self.local_w,
+                    &mut self.local_h,
+                    &mut self.kw,
+                    &mut self.s1,
+                    &mut self.s2,
+                ),
+                (BlockFn::Target(tb), _) => tb.hessian_closed_form(
+                    &self.local_x,
+                    &self.local_w,
+                    &mut self.local_h,
+                    &mut self.kw,
                 ),
                 _ => weighted_hessian(
                     &blk.f,

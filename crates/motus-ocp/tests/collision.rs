@@ -729,3 +729,91 @@ fn block_derivatives_match_central_differences() {
         "negative clearances: {contacts:?}"
     );
 }
+
+#[test]
+fn closed_form_block_derivatives_equal_the_generic_ad() {
+    let obstacles = [
+        FRONT_BOX,
+        Obstacle::Sphere {
+            center: [0.35, 0.35, 0.3],
+            radius: 0.08,
+        },
+        Obstacle::Capsule {
+            a: [0.3, -0.6, -0.1],
+            b: [0.4, 0.6, 0.0],
+            radius: 0.03,
+        },
+    ];
+    let block = upper_body_block(&obstacles, false);
+    let model = block.problem.model.clone();
+    let (n, no) = (model.dof(), block.outputs());
+    let mut s1 = Scratch::<D1>::new(&model);
+    let mut s2 = Scratch::<D2>::new(&model);
+    let mut buf = AdBuffers::default();
+    let mut kw = motus_ocp::kinematic::KinematicWork::new(&model);
+    let mut rng = Rng(77);
+    for _ in 0..4 {
+        let q = random_posture(&model, &mut rng);
+        let (mut v_ad, mut j_ad) = (vec![0.0; no], vec![0.0; no * n]);
+        jacobian(&block, &q, &mut v_ad, &mut j_ad, &mut s1, &mut buf);
+        let (mut v_cf, mut j_cf) = (vec![0.0; no], vec![0.0; no * n]);
+        block.jacobian_closed_form(&q, &mut v_cf, &mut j_cf, &mut kw, &mut s1);
+        for (a, b) in v_ad.iter().zip(&v_cf).chain(j_ad.iter().zip(&j_cf)) {
+            close(*b, *a, 1e-12, "closed-form value or Jacobian");
+        }
+        let w: Vec<f64> = (0..no).map(|_| rng.range(-1.0, 1.0)).collect();
+        let mut h_ad = vec![0.0; n * (n + 1) / 2];
+        weighted_hessian(&block, &q, &w, &mut h_ad, &mut s2, &mut buf);
+        // The closed form adds into its output.
+        let mut h_cf = vec![0.5; n * (n + 1) / 2];
+        block.hessian_closed_form(&q, &w, &mut h_cf, &mut kw, &mut s1, &mut s2);
+        for (a, b) in h_ad.iter().zip(&h_cf) {
+            close(*b - 0.5, *a, 1e-10, "closed-form Hessian");
+        }
+        assert!(h_ad.iter().any(|v| v.abs() > 1e-3));
+    }
+}
+
+#[test]
+fn closed_form_target_derivatives_equal_the_generic_ad() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/upper-body/reach.toml");
+    let (_, problem) = motus_ocp::load_task(&path).unwrap();
+    let problem = Arc::new(problem);
+    let model = problem.model.clone();
+    let n = model.dof();
+    let block = motus_ocp::blocks::TargetBlock {
+        problem: problem.clone(),
+        q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
+        inputs: n,
+    };
+    let no = block.outputs();
+    assert_eq!(no, 3);
+    let mut s1 = Scratch::<D1>::new(&model);
+    let mut s2 = Scratch::<D2>::new(&model);
+    let mut buf = AdBuffers::default();
+    let mut kw = motus_ocp::kinematic::KinematicWork::new(&model);
+    let mut rng = Rng(78);
+    for _ in 0..3 {
+        let q = random_posture(&model, &mut rng);
+        let (mut v_ad, mut j_ad) = (vec![0.0; no], vec![0.0; no * n]);
+        jacobian(&block, &q, &mut v_ad, &mut j_ad, &mut s1, &mut buf);
+        let (mut v_cf, mut j_cf) = (vec![0.0; no], vec![0.0; no * n]);
+        block.jacobian_closed_form(&q, &mut v_cf, &mut j_cf, &mut kw);
+        for (a, b) in v_ad.iter().zip(&v_cf).chain(j_ad.iter().zip(&j_cf)) {
+            close(*b, *a, 1e-12, "closed-form value or Jacobian");
+        }
+        let w = [
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        ];
+        let mut h_ad = vec![0.0; n * (n + 1) / 2];
+        weighted_hessian(&block, &q, &w, &mut h_ad, &mut s2, &mut buf);
+        let mut h_cf = vec![0.0; n * (n + 1) / 2];
+        block.hessian_closed_form(&q, &w, &mut h_cf, &mut kw);
+        for (a, b) in h_ad.iter().zip(&h_cf) {
+            close(*b, *a, 1e-12, "closed-form Hessian");
+        }
+        assert!(h_ad.iter().any(|v| v.abs() > 1e-3));
+    }
+}
