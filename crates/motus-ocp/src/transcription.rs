@@ -434,12 +434,18 @@ impl Transcription {
                     },
                 };
                 let fast = FastPlan::new(&block);
+                let (block, premap) = if fast.is_none() {
+                    let (block, forms) = state_premapped(block);
+                    (block, Some(forms))
+                } else {
+                    (block, None)
+                };
                 blocks.push(Block {
                     f: BlockFn::Point(block),
                     vars,
                     rows,
                     has_objective: objective_weight.is_some(),
-                    premap: None,
+                    premap,
                     fast,
                     jac_pos: vec![],
                     hess_pos: vec![],
@@ -1008,6 +1014,43 @@ fn kinematic_inputs(q: &[LinearForm], state_offset: usize) -> (Vec<usize>, Vec<L
         })
         .collect();
     (vars, forms)
+}
+
+/// A point block rewritten over w = (T, q, q', q'', tau variables) (T and tau where the
+/// block has them), with the forms of w over the block's variables as its premap: the
+/// generic AD then runs over at most 4n + 1 inputs, however many variables the
+/// discretization couples (Chebyshev couples all nodes, 2N + 2 per joint).
+fn state_premapped(block: PointBlock) -> (PointBlock, Vec<LocalForm>) {
+    let n = block.q.len();
+    let mut forms: Vec<LocalForm> = Vec::new();
+    if let Some(t) = block.time {
+        forms.push(vec![(t, 1.0)]);
+    }
+    let base = forms.len();
+    forms.extend(block.q.iter().cloned());
+    forms.extend(block.dq.iter().cloned());
+    forms.extend(block.ddq.iter().cloned());
+    let defects = block.outputs.defects.as_ref().map(|vars| {
+        let start = forms.len();
+        forms.extend(vars.iter().map(|&v| vec![(v, 1.0)]));
+        (start..start + n).collect()
+    });
+    let identity = |offset: usize| -> Vec<LocalForm> {
+        (0..n).map(|j| vec![(base + offset + j, 1.0)]).collect()
+    };
+    let premapped = PointBlock {
+        time: block.time.map(|_| 0),
+        q: identity(0),
+        dq: identity(n),
+        ddq: identity(2 * n),
+        inputs: forms.len(),
+        outputs: PointOutputs {
+            defects,
+            ..block.outputs
+        },
+        ..block
+    };
+    (premapped, forms)
 }
 
 fn identity_forms(n: usize) -> Vec<LocalForm> {

@@ -235,12 +235,9 @@ fn case3r_reaches_the_unique_optimum() {
         if f == Formulation::StateElimination {
             continue; // see the closing note of the formulations issue: L-BFGS stalls on 3r
         }
-        let mesh = if d == DiscretizationKind::Chebyshev {
-            Some(16)
-        } else {
-            None
-        };
-        let o = solve(problem("3r", f, d, mesh));
+        // The file's mesh (N = 50) for every discretization: Chebyshev point blocks
+        // couple all 51 nodes, and their exact Hessian over (q, q', q'') keeps it solvable.
+        let o = solve(problem("3r", f, d, None));
         assert!(
             o.solution.status.is_success(),
             "3r {f:?} {d:?}: {:?}",
