@@ -8,6 +8,7 @@
 //!   end-effector targets, forward integration for state variable elimination);
 //! * [`ad`]: exact Jacobians and Hessians of those pieces by forward-mode AD;
 //! * [`transcription`]: the NLP (variables, bounds, sparsity, evaluations);
+//! * [`guess`]: initial guesses (inverse kinematics at the targets, warm starts);
 //! * [`solve`]: solving, and the continuous trajectory reconstructed from a solution.
 
 pub mod ad;
@@ -15,12 +16,13 @@ pub mod blocks;
 pub mod collision;
 pub mod discretization;
 pub mod fast;
+pub mod guess;
 pub mod shooting;
 pub mod solve;
 pub mod task;
 pub mod transcription;
 
 pub use discretization::DiscretizationKind;
-pub use solve::{solve_problem, Outcome, Samples};
+pub use solve::{solve_problem, solve_task, Outcome, Samples, Stage};
 pub use task::{load_task, Formulation, Problem, TaskError, TaskSpec};
 pub use transcription::{Transcription, TranscriptionError};

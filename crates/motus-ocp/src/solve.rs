@@ -5,12 +5,17 @@
 //! dynamics (differential inclusion), by linear interpolation of the torque variables
 //! (direct collocation), or by forward integration with the optimal torques (state
 //! variable elimination, where q and qd come from the integrator).
+//!
+//! [`solve_task`] adds coarse-to-fine continuation: the problem is solved on each of
+//! `method.continuation`'s coarser meshes in turn, then on `method.intervals`, each
+//! stage starting from the previous stage's trajectory ([`crate::guess::warm_start`]),
+//! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9).
 
 use crate::task::{Formulation, Problem};
 use crate::transcription::{Transcription, TranscriptionError};
 use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
 use motus_model::Data;
-use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolverOptions};
+use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
 
 /// A trajectory sampled at increasing times, arrays indexed [sample][joint].
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -34,9 +39,110 @@ pub struct Outcome {
     pub constraints: usize,
     pub jacobian_nonzeros: usize,
     pub exact_hessian: bool,
+    /// Every stage of a continuation, the final one last (empty for a single solve).
+    pub stages: Vec<Stage>,
 }
 
-/// Builds the NLP, solves it and reconstructs the trajectory.
+/// One stage of a continuation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    pub intervals: usize,
+    pub status: SolveStatus,
+    pub iterations: usize,
+    pub solve_seconds: f64,
+}
+
+impl Outcome {
+    /// Iterations of all stages (of the solve when there are none).
+    pub fn total_iterations(&self) -> usize {
+        if self.stages.is_empty() {
+            self.solution.iterations
+        } else {
+            self.stages.iter().map(|s| s.iterations).sum()
+        }
+    }
+    /// Solver time of all stages, s.
+    pub fn total_seconds(&self) -> f64 {
+        if self.stages.is_empty() {
+            self.solution.solve_seconds
+        } else {
+            self.stages.iter().map(|s| s.solve_seconds).sum()
+        }
+    }
+}
+
+/// Solves a task as its method says: from `start` (a previous trajectory) or the
+/// default guess, through the continuation stages, if any, to `method.intervals`.
+pub fn solve_task(
+    problem: Problem,
+    solver: &dyn NlpSolver,
+    options: &SolverOptions,
+    start: Option<&Samples>,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> Result<(Outcome, Transcription), TranscriptionError> {
+    let mut meshes = problem.method.continuation.clone();
+    meshes.push(problem.method.intervals);
+    let started = std::time::Instant::now();
+    let mut stages = Vec::new();
+    let mut previous: Option<Samples> = start.cloned();
+    let last = meshes.len() - 1;
+    for (k, &intervals) in meshes.iter().enumerate() {
+        let p = stage_problem(&problem, intervals, previous.is_some());
+        let mut nlp = Transcription::new(p)?;
+        if let Some(prev) = &previous {
+            let x = crate::guess::warm_start(&nlp, prev)?;
+            nlp.set_initial_point(&x);
+        }
+        let mut opts = options.clone();
+        if let Some(limit) = options.max_seconds {
+            // One budget for all stages.
+            opts.max_seconds = Some((limit - started.elapsed().as_secs_f64()).max(1e-3));
+        }
+        let (outcome, nlp) = solve_transcription(nlp, solver, &opts, observer);
+        stages.push(Stage {
+            intervals,
+            status: outcome.solution.status,
+            iterations: outcome.solution.iterations,
+            solve_seconds: outcome.solution.solve_seconds,
+        });
+        let stopped = matches!(
+            outcome.solution.status,
+            SolveStatus::UserStop | SolveStatus::MaxTime
+        );
+        let usable = outcome.trajectory.q.iter().flatten().all(|v| v.is_finite())
+            && outcome.trajectory.time.len() >= 2;
+        if k == last || stopped || !usable {
+            let mut outcome = outcome;
+            if meshes.len() > 1 {
+                outcome.stages = stages;
+            }
+            return Ok((outcome, nlp));
+        }
+        previous = Some(outcome.trajectory);
+    }
+    unreachable!("the last mesh returns")
+}
+
+/// The problem of one continuation stage: `intervals` intervals, the file's B-spline
+/// control points where they fit that mesh (else its default), no further stages, and
+/// no IK guess when a warm start replaces it anyway.
+fn stage_problem(problem: &Problem, intervals: usize, warm: bool) -> Problem {
+    let mut p = problem.clone();
+    p.method.continuation.clear();
+    if intervals != p.method.intervals {
+        p.method.intervals = intervals;
+        if p.method.control_points.is_some_and(|k| k > intervals + 3) {
+            p.method.control_points = None;
+        }
+    }
+    if warm {
+        p.method.guess = crate::task::GuessChoice::Linear;
+    }
+    p
+}
+
+/// Builds the NLP, solves it once on `method.intervals` (ignoring
+/// `method.continuation`, see [`solve_task`]) and reconstructs the trajectory.
 pub fn solve_problem(
     problem: Problem,
     solver: &dyn NlpSolver,
@@ -50,13 +156,22 @@ pub fn solve_problem(
             nlp.set_initial_point(x);
         }
     }
+    Ok(solve_transcription(nlp, solver, options, observer))
+}
+
+fn solve_transcription(
+    mut nlp: Transcription,
+    solver: &dyn NlpSolver,
+    options: &SolverOptions,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> (Outcome, Transcription) {
     let mut options = options.clone();
     if !nlp.has_exact_hessian() {
         options.hessian = motus_solve::HessianMode::Lbfgs;
     }
     let solution = solver.solve(&mut nlp, &options, observer);
     let outcome = outcome_of(&mut nlp, solution);
-    Ok((outcome, nlp))
+    (outcome, nlp)
 }
 
 /// Packs a solution with its reconstructed trajectory.
@@ -76,6 +191,7 @@ pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
         constraints: dims.constraints,
         jacobian_nonzeros: dims.jacobian_nonzeros,
         exact_hessian: nlp.has_exact_hessian(),
+        stages: Vec::new(),
     }
 }
 

@@ -276,6 +276,26 @@ pub struct MethodSpec {
     /// Wall-clock limit of the solve, s.
     #[serde(default)]
     pub time_limit: Option<f64>,
+    /// The default initial guess (see `crate::guess`).
+    #[serde(default)]
+    pub guess: GuessChoice,
+    /// Coarser interval counts solved first, each stage warm-starting the next.
+    #[serde(default)]
+    pub continuation: Vec<usize>,
+}
+
+/// How the default initial guess is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum GuessChoice {
+    /// `Ik` where it applies and the IK succeeds, else `Linear`.
+    #[default]
+    Auto,
+    /// From q0 to the inverse-kinematics posture at the end-effector targets; needs
+    /// targets and no `final.q`, and fails when no posture reaches them.
+    Ik,
+    /// q linear from q0 to `final.q` (q0 throughout when there is none).
+    Linear,
 }
 
 fn default_formulation() -> Formulation {
@@ -309,6 +329,8 @@ impl Default for MethodSpec {
             tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
             time_limit: None,
+            guess: GuessChoice::Auto,
+            continuation: Vec::new(),
         }
     }
 }
@@ -901,6 +923,14 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
             ));
         }
     }
+    check_continuation(&m.continuation, m.intervals)
+        .map_err(|e| ck.err("method.continuation", e))?;
+    if m.guess == GuessChoice::Ik && (final_points.is_empty() || spec.final_.q.is_some()) {
+        return Err(ck.err(
+            "method.guess",
+            "\"ik\" needs end-effector targets (final.points) and no final.q",
+        ));
+    }
     Ok(Problem {
         model,
         time,
@@ -921,6 +951,31 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
         method: m.clone(),
         initial_heights,
     })
+}
+
+/// Checks a continuation list against the final interval count: every stage at least
+/// one interval, strictly increasing, all fewer than `intervals`.
+pub fn check_continuation(stages: &[usize], intervals: usize) -> Result<(), String> {
+    for (i, &k) in stages.iter().enumerate() {
+        if k == 0 {
+            return Err(format!(
+                "stage {i} has 0 intervals; every stage needs at least 1"
+            ));
+        }
+        if i > 0 && k <= stages[i - 1] {
+            return Err(format!(
+                "must increase strictly, but {k} follows {}",
+                stages[i - 1]
+            ));
+        }
+        if k >= intervals {
+            return Err(format!(
+                "{k} is not fewer than the final method.intervals = {intervals}; \
+                 continuation stages are coarser meshes solved first"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// An upper bound on the distance from the world origin of any point of the model:

@@ -31,6 +31,8 @@ pub enum TranscriptionError {
     Discretization(#[from] crate::discretization::DiscretizationError),
     #[error("{0}")]
     Unsupported(String),
+    #[error("{0}")]
+    Guess(#[from] crate::guess::GuessError),
 }
 
 /// A nonlinear block of the NLP.
@@ -310,13 +312,13 @@ impl Transcription {
             if let Some(tv) = time_var {
                 x0[tv] = fixed_t;
             }
-            // Torques of the inverse dynamics of the linear-interpolation guess.
-            let guess = guess_profile(p);
+            // Torques of the inverse dynamics of the default guess.
+            let guess = guess_profile(p)?;
             let mut data = motus_model::Data::<f64>::new(&p.model);
             let (mut q, mut dq) = (vec![0.0; n], vec![0.0; n]);
             for i in 0..=nint {
                 let s = i as f64 / nint as f64;
-                guess(s, &mut q, &mut dq);
+                guess.eval(s, &mut q, &mut dq);
                 let qd: Vec<f64> = dq.iter().map(|v| v / fixed_t).collect();
                 let tau = motus_model::dynamics::inverse_dynamics(
                     &p.model,
@@ -576,8 +578,8 @@ impl Transcription {
             if let Some(tv) = time_var {
                 x0[tv] = fixed_t;
             }
-            let guess = guess_profile(p);
-            let xs = d.fit(&guess);
+            let guess = guess_profile(p)?;
+            let xs = d.fit(&|s, q: &mut [f64], dq: &mut [f64]| guess.eval(s, q, dq));
             x0[state_offset..state_offset + d.state_variables].copy_from_slice(&xs);
             if formulation == Formulation::DirectCollocation {
                 let mut data = motus_model::Data::<f64>::new(&p.model);
@@ -1032,16 +1034,9 @@ fn equate(
     }
 }
 
-/// The default initial guess: q interpolated linearly from q0 to the final posture (q0
-/// where no final posture is given), as q(s) and dq/ds.
-pub fn guess_profile(p: &Problem) -> impl Fn(f64, &mut [f64], &mut [f64]) + '_ {
-    let qf = p.q_final.clone().unwrap_or_else(|| p.q0.clone());
-    move |s: f64, q: &mut [f64], dq: &mut [f64]| {
-        for j in 0..q.len() {
-            q[j] = p.q0[j] + s * (qf[j] - p.q0[j]);
-            dq[j] = qf[j] - p.q0[j];
-        }
-    }
+/// The default initial guess as q(s) and dq/ds: see [`crate::guess::default_profile`].
+pub fn guess_profile(p: &Problem) -> Result<crate::guess::Profile, crate::guess::GuessError> {
+    crate::guess::default_profile(p)
 }
 
 impl Nlp for Transcription {

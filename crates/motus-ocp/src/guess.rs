@@ -1,0 +1,530 @@
+//! Initial guesses: the inverse-kinematics posture at the final targets, the default
+//! joint profile, and warm starts from a previous trajectory.
+//!
+//! * Inverse kinematics ([`ik_posture`]), a static NLP in q solved by the same
+//!   interior-point solver as the optimal control problem:
+//!   ```text
+//!   min_q  sum_j ((q_j - q0_j) / r_j)^2          r_j = range of joint j (1 if unbounded)
+//!   s.t.   x_p(q) = x_p^target                    every final end-effector target (eq. 4)
+//!          q_L <= q <= q_U                        joint limits and the task's joint bounds
+//!          b_L <= x_p,axis(q) <= b_U              the task's end-effector path bounds
+//!          d_c(q) >= margin                       the task's obstacle and self-collision checks
+//!   ```
+//!   The reference is the start posture q0 (not q^N) so that the guessed motion is as
+//!   short as possible; dividing by the range makes radians and metres comparable.
+//!   Jacobian rows of points from the analytic point Jacobians, of clearances by
+//!   forward-mode AD; the Hessian of the Lagrangian by AD ([`crate::ad`]).
+//! * The default profile ([`default_profile`]): q(s) = q0 + b(s) (q1 - q0) with q1 the
+//!   IK posture and b(s) = 10 s^3 - 15 s^4 + 6 s^5, the minimum-jerk rest-to-rest
+//!   blend (Flash & Hogan 1985), when the task starts at rest and ends at rest or free;
+//!   b(s) = s otherwise, and for tasks with `final.q` (q1 = final.q) or no targets.
+//!   `guess = "auto"` (the default) falls back to q1 = q0 when the IK fails.
+//! * Warm start ([`warm_start`]): a sampled trajectory, mapped to normalized time
+//!   s = t / T, is fitted by the new discretization (any formulation, mesh or final
+//!   time); direct-collocation torques by inverse dynamics of the fitted profile,
+//!   shooting torques interpolated from the samples.
+
+use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
+use crate::collision::CollisionBlock;
+use crate::solve::Samples;
+use crate::task::{FinalTime, Formulation, GuessChoice, Problem};
+use crate::transcription::Transcription;
+use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
+use motus_model::{Data, Real};
+use motus_solve::{EvalError, HessianMode, Nlp, NlpDims, NlpSolver, SolverOptions};
+use std::sync::Arc;
+
+/// Why a guess cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GuessError {
+    #[error("the task has no final end-effector targets to solve the posture for")]
+    NoTargets,
+    #[error(
+        "`method.guess = \"ik\"`: no posture reaches the final targets (IK solver \
+         status `{status}`; its last iterate is {miss:.3e} m from a target, largest \
+         constraint violation {violation:.2e}); check that the targets are reachable within the joint limits \
+         and clear of obstacles, or set `guess = \"linear\"` in [method]"
+    )]
+    Ik {
+        status: String,
+        miss: f64,
+        violation: f64,
+    },
+    #[error("warm start: {0}")]
+    Samples(String),
+}
+
+/// Tolerance on the target distance of an accepted IK posture, m.
+const IK_TARGET_TOLERANCE: f64 = 1e-6;
+
+/// The posture closest to q0 (see the module doc) that reaches every final target.
+pub fn ik_posture(p: &Problem, solver: &dyn NlpSolver) -> Result<Vec<f64>, GuessError> {
+    if p.final_points.is_empty() {
+        return Err(GuessError::NoTargets);
+    }
+    let mut nlp = IkNlp::new(p);
+    let options = SolverOptions {
+        tolerance: 1e-9,
+        max_iterations: 500,
+        hessian: HessianMode::Exact,
+        ..SolverOptions::default()
+    };
+    let solution = solver.solve(&mut nlp, &options, &mut |_| {});
+    let q = solution.x;
+    let miss = if q.len() == p.model.dof() && q.iter().all(|v| v.is_finite()) {
+        target_miss(p, &q)
+    } else {
+        f64::INFINITY
+    };
+    let within = q
+        .iter()
+        .zip(&p.q_bounds)
+        .all(|(v, (lo, hi))| *v >= lo - 1e-9 && *v <= hi + 1e-9);
+    if solution.status.is_success() && miss <= IK_TARGET_TOLERANCE && within {
+        // The interior point may sit a hair outside a bound; put it back.
+        Ok(q.iter()
+            .zip(&p.q_bounds)
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect())
+    } else {
+        Err(GuessError::Ik {
+            status: solution.status.as_str().to_string(),
+            miss,
+            violation: solution.constraint_violation,
+        })
+    }
+}
+
+/// Largest distance of a final end-effector target from its point at posture q, m.
+pub fn target_miss(p: &Problem, q: &[f64]) -> f64 {
+    let mut data = Data::<f64>::new(&p.model);
+    forward_kinematics(&p.model, &mut data, q);
+    p.final_points
+        .iter()
+        .map(|&(pt, target)| {
+            let point = &p.model.points[pt];
+            let x = point_position(&data, point.link, &point.position).0;
+            ((x[0] - target[0]).powi(2) + (x[1] - target[1]).powi(2) + (x[2] - target[2]).powi(2))
+                .sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The default joint profile from q0 to a final posture (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub start: Vec<f64>,
+    pub end: Vec<f64>,
+    /// Minimum-jerk blend (else linear).
+    pub rest_to_rest: bool,
+}
+
+impl Profile {
+    /// q(s) and dq/ds.
+    pub fn eval(&self, s: f64, q: &mut [f64], dq: &mut [f64]) {
+        let (b, db) = if self.rest_to_rest {
+            let s2 = s * s;
+            (
+                s2 * s * (10.0 - 15.0 * s + 6.0 * s2),
+                30.0 * s2 * (1.0 - 2.0 * s + s2),
+            )
+        } else {
+            (s, 1.0)
+        };
+        for j in 0..q.len() {
+            let d = self.end[j] - self.start[j];
+            q[j] = self.start[j] + b * d;
+            dq[j] = db * d;
+        }
+    }
+}
+
+/// The profile the transcription starts from when no guess is given: `guess = "auto"`
+/// falls back to the linear guess when the IK fails, `"ik"` returns the error.
+pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
+    let linear = |end: Vec<f64>| Profile {
+        start: p.q0.clone(),
+        end,
+        rest_to_rest: false,
+    };
+    if let Some(qf) = &p.q_final {
+        return Ok(linear(qf.clone()));
+    }
+    if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
+        return Ok(linear(p.q0.clone()));
+    }
+    let end = match ik_posture(p, &motus_solve::PounceSolver) {
+        Ok(q) => q,
+        Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
+        // `auto`: a task whose targets no posture reaches is the solver's to report.
+        Err(_) => return Ok(linear(p.q0.clone())),
+    };
+    let at_rest = |v: &[f64]| v.iter().all(|x| *x == 0.0);
+    let rest_to_rest = at_rest(&p.qd0) && p.qd_final.as_deref().is_none_or(at_rest);
+    Ok(Profile {
+        start: p.q0.clone(),
+        end,
+        rest_to_rest,
+    })
+}
+
+/// The NLP of [`ik_posture`]: variables q, rows (targets x, y, z per point), (path
+/// bounds), (clearances).
+struct IkNlp {
+    rows: IkRows,
+    reference: Vec<f64>,
+    weights: Vec<f64>,
+    start: Vec<f64>,
+    x_lower: Vec<f64>,
+    x_upper: Vec<f64>,
+    g_lower: Vec<f64>,
+    g_upper: Vec<f64>,
+    jac_structure: Vec<(usize, usize)>,
+    hess_structure: Vec<(usize, usize)>,
+    data: Data<f64>,
+    s0: Scratch<f64>,
+    s1: Scratch<D1>,
+    s2: Scratch<D2>,
+    ad: AdBuffers,
+    point_jac: Vec<f64>,
+    values: Vec<f64>,
+    collision_jac: Vec<f64>,
+}
+
+/// The constraint functions of the IK, generic over the scalar (for AD).
+struct IkRows {
+    /// (link, local position, axis) of each point row; targets first.
+    points: Vec<(usize, [f64; 3], usize)>,
+    collisions: CollisionBlock,
+    problem: Arc<Problem>,
+}
+
+impl LocalFunction for IkRows {
+    fn inputs(&self) -> usize {
+        self.problem.model.dof()
+    }
+    fn outputs(&self) -> usize {
+        self.points.len() + self.collisions.pairs.len()
+    }
+    fn eval<S: Real>(&self, x: &[S], out: &mut [S], sc: &mut Scratch<S>) {
+        forward_kinematics(&self.problem.model, &mut sc.data, x);
+        for (o, &(link, pos, axis)) in out.iter_mut().zip(&self.points) {
+            *o = point_position(&sc.data, link, &pos).0[axis];
+        }
+        let np = self.points.len();
+        if !self.collisions.pairs.is_empty() {
+            self.collisions.eval(x, &mut out[np..], sc);
+        }
+    }
+}
+
+impl IkNlp {
+    fn new(p: &Problem) -> Self {
+        let n = p.model.dof();
+        let problem = Arc::new(p.clone());
+        let mut points = Vec::new();
+        let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
+        for &(pt, target) in &p.final_points {
+            let point = &p.model.points[pt];
+            for (axis, &t) in target.iter().enumerate() {
+                points.push((point.link, point.position, axis));
+                g_lower.push(t);
+                g_upper.push(t);
+            }
+        }
+        for b in &p.point_bounds {
+            let point = &p.model.points[b.point];
+            points.push((point.link, point.position, b.axis));
+            g_lower.push(b.lower);
+            g_upper.push(b.upper);
+        }
+        for _ in &p.collisions {
+            g_lower.push(p.collision_margin);
+            g_upper.push(f64::INFINITY);
+        }
+        let collisions = CollisionBlock {
+            problem: Arc::clone(&problem),
+            q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
+            inputs: n,
+            pairs: p.collisions.clone(),
+        };
+        let rows = IkRows {
+            points,
+            collisions,
+            problem,
+        };
+        let m = rows.outputs();
+        let jac_structure = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
+        let hess_structure = (0..n).flat_map(|i| (0..=i).map(move |j| (i, j))).collect();
+        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = p.q_bounds.iter().copied().unzip();
+        let weights = p
+            .q_bounds
+            .iter()
+            .map(|&(lo, hi)| {
+                let r = hi - lo;
+                if r.is_finite() && r > 0.0 {
+                    1.0 / (r * r)
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let start =
+            p.q0.iter()
+                .zip(&p.q_bounds)
+                .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+                .collect();
+        let np = rows.points.len();
+        Self {
+            reference: p.q0.clone(),
+            weights,
+            start,
+            x_lower,
+            x_upper,
+            g_lower,
+            g_upper,
+            jac_structure,
+            hess_structure,
+            data: Data::new(&p.model),
+            s0: Scratch::new(&p.model),
+            s1: Scratch::new(&p.model),
+            s2: Scratch::new(&p.model),
+            ad: AdBuffers::default(),
+            point_jac: vec![0.0; 3 * n],
+            values: vec![0.0; m - np],
+            collision_jac: vec![0.0; (m - np) * n],
+            rows,
+        }
+    }
+
+    fn n(&self) -> usize {
+        self.reference.len()
+    }
+}
+
+fn finite(values: &[f64]) -> Result<(), EvalError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(EvalError("non-finite kinematics".into()))
+    }
+}
+
+impl Nlp for IkNlp {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            variables: self.n(),
+            constraints: self.g_lower.len(),
+            jacobian_nonzeros: self.jac_structure.len(),
+            hessian_nonzeros: self.hess_structure.len(),
+        }
+    }
+    fn bounds(&self, xl: &mut [f64], xu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        xl.copy_from_slice(&self.x_lower);
+        xu.copy_from_slice(&self.x_upper);
+        gl.copy_from_slice(&self.g_lower);
+        gu.copy_from_slice(&self.g_upper);
+    }
+    fn initial_point(&self, x: &mut [f64]) {
+        x.copy_from_slice(&self.start);
+    }
+    fn jacobian_structure(&self) -> &[(usize, usize)] {
+        &self.jac_structure
+    }
+    fn hessian_structure(&self) -> Option<&[(usize, usize)]> {
+        Some(&self.hess_structure)
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        let f = (0..self.n())
+            .map(|j| self.weights[j] * (x[j] - self.reference[j]).powi(2))
+            .sum::<f64>();
+        finite(&[f])?;
+        Ok(f)
+    }
+    fn gradient(&mut self, x: &[f64], gradient: &mut [f64]) -> Result<(), EvalError> {
+        for j in 0..self.n() {
+            gradient[j] = 2.0 * self.weights[j] * (x[j] - self.reference[j]);
+        }
+        finite(gradient)
+    }
+    fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.rows.eval(x, g, &mut self.s0);
+        finite(g)
+    }
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError> {
+        let n = self.n();
+        let model = &self.rows.problem.model;
+        forward_kinematics(model, &mut self.data, x);
+        for (r, &(link, pos, axis)) in self.rows.points.iter().enumerate() {
+            point_jacobian(model, &self.data, link, &pos, &mut self.point_jac);
+            values[r * n..(r + 1) * n].copy_from_slice(&self.point_jac[axis * n..(axis + 1) * n]);
+        }
+        let np = self.rows.points.len();
+        if !self.rows.collisions.pairs.is_empty() {
+            jacobian(
+                &self.rows.collisions,
+                x,
+                &mut self.values,
+                &mut self.collision_jac,
+                &mut self.s1,
+                &mut self.ad,
+            );
+            values[np * n..].copy_from_slice(&self.collision_jac);
+        }
+        finite(values)
+    }
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        objective_factor: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        values.iter_mut().for_each(|v| *v = 0.0);
+        weighted_hessian(&self.rows, x, lambda, values, &mut self.s2, &mut self.ad);
+        for j in 0..self.n() {
+            values[j * (j + 1) / 2 + j] += 2.0 * objective_factor * self.weights[j];
+        }
+        finite(values)
+    }
+}
+
+/// Checks that a trajectory can serve as a warm start for a model with `dof` joints.
+fn check_samples(prev: &Samples, dof: usize) -> Result<(), GuessError> {
+    let m = prev.time.len();
+    if m < 2 || prev.time[m - 1] <= prev.time[0] {
+        return Err(GuessError::Samples(format!(
+            "a guess needs a trajectory of at least two samples over a positive time, this one has {m} sample(s)"
+        )));
+    }
+    if prev.q.len() != m || prev.qd.len() != m {
+        return Err(GuessError::Samples(format!(
+            "{m} times but {} q and {} qd samples",
+            prev.q.len(),
+            prev.qd.len()
+        )));
+    }
+    if prev.time.windows(2).any(|w| w[1] < w[0]) {
+        return Err(GuessError::Samples(
+            "the sample times do not increase".into(),
+        ));
+    }
+    for (i, (q, qd)) in prev.q.iter().zip(&prev.qd).enumerate() {
+        if q.len() != dof || qd.len() != dof {
+            return Err(GuessError::Samples(format!(
+                "sample {i} has {} joints but the task's model has {dof}",
+                q.len()
+            )));
+        }
+        if q.iter()
+            .chain(qd)
+            .chain(&[prev.time[i]])
+            .any(|v| !v.is_finite())
+        {
+            return Err(GuessError::Samples(format!(
+                "sample {i} has a non-finite time, q or qd"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Cubic Hermite interpolation of q (with qd as slopes) and linear interpolation of qd
+/// at time t, clamped to the sampled interval.
+fn interpolate(prev: &Samples, t: f64, q: &mut [f64], qd: &mut [f64]) {
+    let m = prev.time.len();
+    let k = prev.time.partition_point(|&s| s <= t).clamp(1, m - 1);
+    let (i, j) = (k - 1, k);
+    let h = prev.time[j] - prev.time[i];
+    let u = if h > 0.0 {
+        ((t - prev.time[i]) / h).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (u2, u3) = (u * u, u * u * u);
+    let (h00, h10, h01, h11) = (
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        -2.0 * u3 + 3.0 * u2,
+        u3 - u2,
+    );
+    for c in 0..q.len() {
+        q[c] = h00 * prev.q[i][c]
+            + h10 * h * prev.qd[i][c]
+            + h01 * prev.q[j][c]
+            + h11 * h * prev.qd[j][c];
+        qd[c] = (1.0 - u) * prev.qd[i][c] + u * prev.qd[j][c];
+    }
+}
+
+/// The variables of `nlp` that reproduce a previous trajectory (see the module doc).
+/// A free final time starts at the previous duration; a fixed one keeps the shape in s.
+pub fn warm_start(nlp: &Transcription, prev: &Samples) -> Result<Vec<f64>, GuessError> {
+    let p = &*nlp.problem;
+    let n = p.model.dof();
+    check_samples(prev, n)?;
+    let t0 = prev.time[0];
+    let t_prev = prev.time[prev.time.len() - 1] - t0;
+    let t_new = match p.time {
+        FinalTime::Fixed(t) => t,
+        FinalTime::Free { lower, upper, .. } => t_prev.clamp(lower, upper),
+    };
+    let mut x = nlp.initial_guess().to_vec();
+    if let Some(tv) = nlp.layout.time {
+        x[tv] = t_new;
+    }
+    // q(s) and dq/ds of the previous motion in normalized time.
+    let profile = |s: f64, q: &mut [f64], dq: &mut [f64]| {
+        interpolate(prev, t0 + s * t_prev, q, dq);
+        dq.iter_mut().for_each(|v| *v *= t_prev);
+    };
+    if let Some(d) = &nlp.discretization {
+        let xs = d.fit(&profile);
+        let off = nlp.layout.state_offset;
+        x[off..off + xs.len()].copy_from_slice(&xs);
+        if nlp.formulation == Formulation::DirectCollocation {
+            let mut data = Data::<f64>::new(&p.model);
+            let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            for (k, pf) in d.points.iter().enumerate() {
+                for j in 0..n {
+                    q[j] = pf.q[j].eval(&xs);
+                    qd[j] = pf.dq[j].eval(&xs) / t_new;
+                    qdd[j] = pf.ddq[j].eval(&xs) / (t_new * t_new);
+                }
+                let tau = motus_model::dynamics::inverse_dynamics(
+                    &p.model, &mut data, &q, &qd, &qdd, &p.loads,
+                );
+                let at = nlp.layout.tau_offset + k * n;
+                x[at..at + n].copy_from_slice(tau);
+            }
+        }
+    } else if let Some(shoot) = nlp.shooting_block() {
+        let nint = shoot.intervals;
+        let m = prev.time.len();
+        if prev.tau.len() != m
+            || prev
+                .tau
+                .iter()
+                .any(|t| t.len() != n || t.iter().any(|v| !v.is_finite()))
+        {
+            return Err(GuessError::Samples(
+                "state variable elimination needs finite torques at every sample".into(),
+            ));
+        }
+        for i in 0..=nint {
+            let t = t0 + i as f64 / nint as f64 * t_prev;
+            let k = prev.time.partition_point(|&s| s <= t).clamp(1, m - 1);
+            let (a, b) = (prev.time[k - 1], prev.time[k]);
+            let u = if b > a {
+                ((t - a) / (b - a)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let at = nlp.layout.tau_offset + i * n;
+            for j in 0..n {
+                x[at + j] = (1.0 - u) * prev.tau[k - 1][j] + u * prev.tau[k][j];
+            }
+        }
+    }
+    Ok(x)
+}

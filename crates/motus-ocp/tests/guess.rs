@@ -1,0 +1,255 @@
+//! Initial guesses and continuation: the inverse-kinematics posture, the guess it gives
+//! the upper-body reach, warm starts across meshes and formulations, and coarse-to-fine
+//! continuation on a mesh that fails from the default guess.
+
+mod common;
+
+use common::{example, problem, reference_json};
+use motus_ocp::guess::{ik_posture, target_miss, warm_start, GuessError};
+use motus_ocp::task::GuessChoice;
+use motus_ocp::{load_task, solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
+use motus_ocp::{Problem, Transcription};
+use motus_solve::{PounceSolver, SolverOptions};
+
+fn reach() -> Problem {
+    load_task(&example("upper-body/reach.toml")).unwrap().1
+}
+
+fn solve_from(p: Problem, start: Option<&motus_ocp::Samples>) -> Outcome {
+    solve_task(
+        p,
+        &PounceSolver,
+        &SolverOptions::default(),
+        start,
+        &mut |_| {},
+    )
+    .expect("transcription")
+    .0
+}
+
+#[test]
+fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
+    let p = reach();
+    let q = ik_posture(&p, &PounceSolver).expect("the reach target is reachable");
+    assert!(target_miss(&p, &q) < 1e-6, "miss {}", target_miss(&p, &q));
+    assert!(
+        target_miss(&p, &p.q0) > 0.1,
+        "the start posture is not at the target"
+    );
+    for (j, joint) in p.model.joints.iter().enumerate() {
+        assert!(
+            q[j] >= joint.q_lower && q[j] <= joint.q_upper,
+            "{} = {} outside [{}, {}]",
+            joint.name,
+            q[j],
+            joint.q_lower,
+            joint.q_upper
+        );
+    }
+    // The default guess of the transcription ends at that posture.
+    let nlp = Transcription::new(p.clone()).unwrap();
+    let samples = motus_ocp::solve::reconstruct(&nlp, nlp.initial_guess(), 11);
+    let end = samples.q.last().unwrap();
+    assert!(
+        target_miss(&p, end) < 1e-6,
+        "guess ends {}",
+        target_miss(&p, end)
+    );
+    for (a, b) in samples.q[0].iter().zip(&p.q0) {
+        assert!((a - b).abs() < 1e-12, "the guess starts at q0");
+    }
+}
+
+#[test]
+fn unreachable_target_within_the_joint_limits_is_an_error() {
+    // The two-link arm (links 0.4 m) reaching behind itself: within the chain's reach
+    // but not within |q2| <= 2 rad, the task's joint bound.
+    let mut p = problem(
+        "2",
+        Formulation::DifferentialInclusion,
+        DiscretizationKind::CentralDifference,
+        None,
+    );
+    p.q_final = None;
+    let hand = p.model.point_index("hand").unwrap();
+    p.final_points = vec![(hand, [0.05, 0.0, 0.0])];
+    match ik_posture(&p, &PounceSolver) {
+        Err(GuessError::Ik { miss, .. }) => assert!(miss > 1e-3, "miss {miss}"),
+        other => panic!("expected an IK error, got {other:?}"),
+    }
+    // `auto` falls back to the linear guess; `ik` insists.
+    assert!(Transcription::new(p.clone()).is_ok());
+    p.method.guess = GuessChoice::Ik;
+    let err = Transcription::new(p).err().expect("the IK guess fails");
+    assert!(err.to_string().contains("guess = \"linear\""), "{err}");
+}
+
+#[test]
+fn reach_converges_faster_from_the_ik_guess() {
+    let ik = solve_from(reach(), None);
+    let mut p = reach();
+    p.method.guess = GuessChoice::Linear;
+    let linear = solve_from(p, None);
+    assert!(ik.solution.status.is_success(), "{:?}", ik.solution.status);
+    assert!(
+        linear.solution.status.is_success(),
+        "{:?}",
+        linear.solution.status
+    );
+    eprintln!(
+        "reach: {} iterations from the IK guess, {} from the linear one",
+        ik.solution.iterations, linear.solution.iterations
+    );
+    assert!(
+        ik.solution.iterations < linear.solution.iterations,
+        "IK guess {} iterations, linear guess {}",
+        ik.solution.iterations,
+        linear.solution.iterations
+    );
+    let rel = (ik.solution.objective - linear.solution.objective).abs() / linear.solution.objective;
+    assert!(
+        rel < 1e-3,
+        "objectives {} vs {}",
+        ik.solution.objective,
+        linear.solution.objective
+    );
+}
+
+#[test]
+fn warm_start_from_a_coarse_mesh_converges_quickly_to_the_same_optimum() {
+    let di_cd = |n| {
+        problem(
+            "1",
+            Formulation::DifferentialInclusion,
+            DiscretizationKind::CentralDifference,
+            Some(n),
+        )
+    };
+    let coarse = solve_from(di_cd(20), None);
+    assert!(coarse.solution.status.is_success());
+    let cold = solve_from(di_cd(80), None);
+    let warm = solve_from(di_cd(80), Some(&coarse.trajectory));
+    assert!(cold.solution.status.is_success() && warm.solution.status.is_success());
+    eprintln!(
+        "case 1 di-cd N = 80: {} iterations cold, {} warm from N = 20",
+        cold.solution.iterations, warm.solution.iterations
+    );
+    assert!(
+        warm.solution.iterations < cold.solution.iterations,
+        "warm {} vs cold {} iterations",
+        warm.solution.iterations,
+        cold.solution.iterations
+    );
+    assert!(
+        (warm.final_time - cold.final_time).abs() < 1e-6,
+        "T = {} warm vs {} cold",
+        warm.final_time,
+        cold.final_time
+    );
+    // Into another formulation and discretization.
+    let target = || {
+        problem(
+            "1",
+            Formulation::DirectCollocation,
+            DiscretizationKind::Hermite,
+            Some(40),
+        )
+    };
+    let cold = solve_from(target(), None);
+    let warm = solve_from(target(), Some(&coarse.trajectory));
+    eprintln!(
+        "case 1 dc-hermite N = 40: {} iterations cold, {} warm from di-cd N = 20",
+        cold.solution.iterations, warm.solution.iterations
+    );
+    assert!(
+        warm.solution.status.is_success(),
+        "{:?}",
+        warm.solution.status
+    );
+    assert!(
+        (warm.final_time - cold.final_time).abs() < 1e-6,
+        "T = {} warm vs {} cold",
+        warm.final_time,
+        cold.final_time
+    );
+}
+
+#[test]
+fn warm_start_reproduces_the_previous_trajectory() {
+    let p = problem(
+        "1",
+        Formulation::DifferentialInclusion,
+        DiscretizationKind::CentralDifference,
+        Some(30),
+    );
+    let o = solve_from(p.clone(), None);
+    let mut finer = p.clone();
+    finer.method.intervals = 60;
+    let nlp = Transcription::new(finer).unwrap();
+    let x = warm_start(&nlp, &o.trajectory).unwrap();
+    let again = motus_ocp::solve::reconstruct(&nlp, &x, o.trajectory.time.len());
+    assert!((nlp.final_time(&x) - o.final_time).abs() < 1e-12);
+    for (a, b) in again.q.iter().zip(&o.trajectory.q) {
+        for (u, v) in a.iter().zip(b) {
+            assert!((u - v).abs() < 2e-3, "{u} vs {v}");
+        }
+    }
+    let bad = motus_ocp::Samples {
+        time: vec![0.0],
+        ..Default::default()
+    };
+    assert!(matches!(
+        warm_start(&nlp, &bad),
+        Err(GuessError::Samples(_))
+    ));
+}
+
+#[test]
+fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
+    let mut p = problem(
+        "2",
+        Formulation::DirectCollocation,
+        DiscretizationKind::CentralDifference,
+        Some(200),
+    );
+    p.method.continuation = vec![25, 50, 100];
+    let o = solve_from(p, None);
+    assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    assert_eq!(
+        o.stages.iter().map(|s| s.intervals).collect::<Vec<_>>(),
+        [25, 50, 100, 200]
+    );
+    assert!(
+        o.stages.iter().all(|s| s.status.is_success()),
+        "{:?}",
+        o.stages
+    );
+    eprintln!("case 2 dc-cd N = 200 by continuation: {:?}", o.stages);
+    assert_eq!(
+        o.total_iterations(),
+        o.stages.iter().map(|s| s.iterations).sum::<usize>()
+    );
+    let r = reference_json("two_link_arm.json");
+    let c = &r["converged_estimates"]["2"];
+    let reference = 0.5
+        * (c["min_over_N400_runs"].as_f64().unwrap() + c["max_over_N400_runs"].as_f64().unwrap());
+    let err = (o.final_time - reference).abs() / reference;
+    assert!(err < 5e-3, "T = {} vs {reference}", o.final_time);
+    // The single-stage primitive ignores the continuation list.
+    let mut single = problem(
+        "2",
+        Formulation::DirectCollocation,
+        DiscretizationKind::CentralDifference,
+        Some(10),
+    );
+    single.method.continuation = vec![5];
+    let (s, _) = solve_problem(
+        single,
+        &PounceSolver,
+        &SolverOptions::default(),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(s.stages.is_empty());
+}
