@@ -10,10 +10,11 @@ use clap::{Args, Parser, Subcommand};
 use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
+use motus_ocp::guess::GuessError;
 use motus_ocp::task::{Formulation, HessianChoice, Problem};
 use motus_ocp::TranscriptionError;
-use motus_ocp::{load_task, DiscretizationKind, Outcome, Transcription};
-use motus_report::result::{ObjectiveTermValue, ResultFile, Trajectory};
+use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
+use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
 use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolverOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -80,7 +81,7 @@ enum Command {
         /// Output directory.
         #[arg(long, short, default_value = "out")]
         output: PathBuf,
-        /// Start from the solution in this result directory (same method and mesh).
+        /// Start from the solution in this result directory (any method and mesh).
         #[arg(long)]
         guess: Option<PathBuf>,
         /// No progress lines on stderr.
@@ -163,6 +164,9 @@ struct MethodArgs {
     hessian: Option<String>,
     #[arg(long)]
     tolerance: Option<f64>,
+    /// Coarser interval counts solved first, e.g. `10,20` (`none`: no continuation).
+    #[arg(long)]
+    continuation: Option<String>,
 }
 
 /// An error that ends the program with a given exit code.
@@ -314,6 +318,7 @@ impl MethodArgs {
         add("time-limit", self.time_limit.map(|t| t.to_string()));
         add("hessian", self.hessian.clone());
         add("tolerance", self.tolerance.map(|t| t.to_string()));
+        add("continuation", self.continuation.clone());
         v
     }
 }
@@ -370,6 +375,20 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
         }
         p.method.tolerance = t;
     }
+    match &m.continuation {
+        Some(list) => {
+            p.method.continuation =
+                parse_continuation(list).with_context(|| task.display().to_string())?;
+            motus_ocp::task::check_continuation(&p.method.continuation, p.method.intervals)
+                .map_err(|e| anyhow!("{}: --continuation {list}: {e}", task.display()))?;
+        }
+        // A finer file list than --intervals keeps only the stages that are coarser.
+        None if m.intervals.is_some() => {
+            let n = p.method.intervals;
+            p.method.continuation.retain(|&k| k < n);
+        }
+        None => {}
+    }
     if let Some(h) = &m.hessian {
         p.method.hessian = match h.as_str() {
             "exact" => HessianChoice::Exact,
@@ -378,6 +397,23 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
         };
     }
     Ok(p)
+}
+
+/// `10,20` -> [10, 20]; `none` -> [].
+fn parse_continuation(list: &str) -> Result<Vec<usize>> {
+    if list.trim() == "none" {
+        return Ok(Vec::new());
+    }
+    list.split(',')
+        .map(|v| {
+            v.trim().parse::<usize>().map_err(|_| {
+                anyhow!(
+                    "--continuation {list}: `{}` is not a number of intervals (give e.g. 10,20 or none)",
+                    v.trim()
+                )
+            })
+        })
+        .collect()
 }
 
 fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
@@ -395,23 +431,33 @@ fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
     }
 }
 
-/// Solves, returning the outcome; the transcription is built first so that bad method
-/// settings are input errors (see [`method_error`]).
+/// Solves (through the task's continuation stages, from `start` when given); bad method
+/// settings come back as errors before any solve (see [`method_error`]).
 fn solve(
     p: Problem,
     stop: Option<Arc<AtomicBool>>,
-    guess: Option<&[f64]>,
+    start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
     let options = solver_options(&p, stop);
-    motus_ocp::solve_problem(p, &PounceSolver, &options, guess, observer)
+    motus_ocp::solve_task(p, &PounceSolver, &options, start, observer)
 }
 
 fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> ResultFile {
     let p = &nlp.problem;
     let status = o.solution.status;
+    let stages = if o.stages.is_empty() {
+        String::new()
+    } else {
+        let each: Vec<String> = o
+            .stages
+            .iter()
+            .map(|s| format!("N = {}: {}", s.intervals, s.iterations))
+            .collect();
+        format!(" ({})", each.join(", "))
+    };
     let message = if status.is_success() {
-        format!("solved in {} iterations", o.solution.iterations)
+        format!("solved in {} iterations{stages}", o.total_iterations())
     } else {
         format!(
             "the solve did not succeed ({}): {}",
@@ -433,8 +479,18 @@ fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> 
         control_points: (discretization == "bspline").then(|| p.control_points()),
         final_time: o.final_time,
         objective: o.solution.objective,
-        iterations: o.solution.iterations,
-        solve_seconds: o.solution.solve_seconds,
+        iterations: o.total_iterations(),
+        solve_seconds: o.total_seconds(),
+        stages: o
+            .stages
+            .iter()
+            .map(|s| StageResult {
+                intervals: s.intervals,
+                status: s.status.as_str().to_string(),
+                iterations: s.iterations,
+                solve_seconds: s.solve_seconds,
+            })
+            .collect(),
         variables: o.variables,
         constraints: o.constraints,
         jacobian_nonzeros: o.jacobian_nonzeros,
@@ -468,7 +524,8 @@ fn progress_printer(quiet: bool) -> impl FnMut(&IterationInfo) {
         if quiet {
             return;
         }
-        if !header {
+        // A header per stage: a continuation restarts the count.
+        if !header || it.iteration == 0 {
             errln!(
                 "{:>5} {:>16} {:>10} {:>10}",
                 "iter",
@@ -488,16 +545,15 @@ fn progress_printer(quiet: bool) -> impl FnMut(&IterationInfo) {
     }
 }
 
-/// The solution vector of a previous result, re-sampled onto this transcription.
-fn guess_from_result(dir: &Path, nlp: &Transcription) -> Result<Vec<f64>> {
+/// The trajectory of a previous result, as a warm start for any method and mesh.
+fn guess_from_result(dir: &Path, dof: usize) -> Result<Samples> {
     let r = motus_report::result::read_result_dir(dir)?;
-    let traj = &r.trajectory;
-    if traj.joint_names.len() != nlp.problem.model.dof() {
+    let traj = r.trajectory;
+    if traj.joint_names.len() != dof {
         bail!(
-            "{}: the result has {} joints but the task's model has {}",
+            "{}: the result has {} joints but the task's model has {dof}",
             dir.display(),
             traj.joint_names.len(),
-            nlp.problem.model.dof()
         );
     }
     let file = dir.join("result.json");
@@ -528,27 +584,13 @@ fn guess_from_result(dir: &Path, nlp: &Transcription) -> Result<Vec<f64>> {
             file.display()
         );
     }
-    let mut x = nlp.initial_guess().to_vec();
-    if let Some(tv) = nlp.layout.time {
-        x[tv] = t;
-    }
-    if let Some(d) = &nlp.discretization {
-        let profile = |s: f64, q: &mut [f64], dq: &mut [f64]| {
-            let qs = traj.q_at(s * t);
-            let e = 1e-4;
-            let qa = traj.q_at((s - e).max(0.0) * t);
-            let qb = traj.q_at((s + e).min(1.0) * t);
-            let ds = (s + e).min(1.0) - (s - e).max(0.0);
-            for j in 0..q.len() {
-                q[j] = qs[j];
-                dq[j] = (qb[j] - qa[j]) / ds;
-            }
-        };
-        let xs = d.fit(&profile);
-        let off = nlp.layout.state_offset;
-        x[off..off + xs.len()].copy_from_slice(&xs);
-    }
-    Ok(x)
+    Ok(Samples {
+        time: traj.time,
+        q: traj.q,
+        qd: traj.qd,
+        qdd: traj.qdd,
+        tau: traj.tau,
+    })
 }
 
 fn solve_command(
@@ -573,15 +615,17 @@ fn solve_command(
         });
     }
     let initial = match guess {
-        Some(dir) => {
-            let probe = Transcription::new(p.clone()).map_err(|e| method_error(task, m, e))?;
-            Some(guess_from_result(dir, &probe)?)
-        }
+        Some(dir) => Some(guess_from_result(dir, p.model.dof())?),
         None => None,
     };
     let mut printer = progress_printer(quiet);
-    let (outcome, nlp) = solve(p, Some(stop), initial.as_deref(), &mut printer)
-        .map_err(|e| method_error(task, m, e))?;
+    let (outcome, nlp) =
+        solve(p, Some(stop), initial.as_ref(), &mut printer).map_err(|e| match (e, guess) {
+            (TranscriptionError::Guess(e @ GuessError::Samples(_)), Some(dir)) => {
+                anyhow!("{}: {e}", dir.join("result.json").display())
+            }
+            (e, _) => method_error(task, m, e),
+        })?;
     let result = result_file(task, &model, &nlp, &outcome);
     let status = outcome.solution.status;
     // The summary comes first, so that it is not lost if the files cannot be written.
@@ -590,8 +634,8 @@ fn solve_command(
         status.as_str(),
         outcome.final_time,
         outcome.solution.objective,
-        outcome.solution.iterations,
-        outcome.solution.solve_seconds,
+        outcome.total_iterations(),
+        outcome.total_seconds(),
         outcome.solution.constraint_violation
     );
     motus_report::result::write_result_dir(output, &result).map_err(anyhow::Error::from)?;

@@ -46,11 +46,15 @@ pub struct ResultFile {
     /// Objective value at the solution (units of the objective terms).
     #[serde(with = "num")]
     pub objective: f64,
-    /// Solver iterations.
+    /// Solver iterations (of all stages of a continuation).
     pub iterations: usize,
-    /// Wall-clock time of the solve, s.
+    /// Wall-clock time of the solve (of all stages of a continuation), s.
     #[serde(with = "num")]
     pub solve_seconds: f64,
+    /// The stages of a coarse-to-fine continuation, the final mesh last; omitted
+    /// (empty) for a single solve.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<StageResult>,
     /// Number of NLP variables.
     pub variables: usize,
     /// Number of NLP constraints (bounds on variables not counted).
@@ -73,6 +77,19 @@ pub struct ResultFile {
     pub model: ModelSpec,
     /// The predicted motion.
     pub trajectory: Trajectory,
+}
+
+/// One stage of a continuation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageResult {
+    /// Number of time intervals of the stage.
+    pub intervals: usize,
+    /// Status of the stage, as `status`.
+    pub status: String,
+    pub iterations: usize,
+    #[serde(with = "num")]
+    pub solve_seconds: f64,
 }
 
 /// One term of the objective.

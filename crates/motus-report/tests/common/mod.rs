@@ -208,6 +208,7 @@ pub fn result_for(spec: &ModelSpec, traj: Trajectory, task: &str) -> ResultFile 
         objective: t_final,
         iterations: 15,
         solve_seconds: 0.0123,
+        stages: vec![],
         variables: 2 * traj.len() + 7,
         constraints: 2 * traj.len() + 6,
         jacobian_nonzeros: 14 * traj.len() + 22,
