@@ -9,6 +9,7 @@
 //! * [`ad`]: exact Jacobians and Hessians of those pieces by forward-mode AD;
 //! * [`fast`], [`kinematic`]: closed-form derivatives of the point and kinematic blocks;
 //! * [`transcription`]: the NLP (variables, bounds, sparsity, evaluations);
+//! * [`guess`]: initial guesses (inverse kinematics at the targets, warm starts);
 //! * [`solve`]: solving, and the continuous trajectory reconstructed from a solution.
 
 pub mod ad;
@@ -16,6 +17,7 @@ pub mod blocks;
 pub mod collision;
 pub mod discretization;
 pub mod fast;
+pub mod guess;
 pub mod kinematic;
 pub mod shooting;
 pub mod solve;
@@ -23,6 +25,6 @@ pub mod task;
 pub mod transcription;
 
 pub use discretization::DiscretizationKind;
-pub use solve::{solve_problem, Outcome, Samples};
+pub use solve::{solve_problem, solve_task, Outcome, Samples, Stage};
 pub use task::{load_task, Formulation, Problem, TaskError, TaskSpec};
 pub use transcription::{Transcription, TranscriptionError};
