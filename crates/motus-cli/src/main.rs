@@ -452,7 +452,14 @@ fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> 
         let each: Vec<String> = o
             .stages
             .iter()
-            .map(|s| format!("N = {}: {}", s.intervals, s.iterations))
+            .map(|s| {
+                let without = if s.obstacles {
+                    ""
+                } else {
+                    " without obstacles"
+                };
+                format!("N = {}{without}: {}", s.intervals, s.iterations)
+            })
             .collect();
         format!(" ({})", each.join(", "))
     };
@@ -486,6 +493,7 @@ fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> 
             .iter()
             .map(|s| StageResult {
                 intervals: s.intervals,
+                obstacles: s.obstacles,
                 status: s.status.as_str().to_string(),
                 iterations: s.iterations,
                 solve_seconds: s.solve_seconds,

@@ -11,6 +11,7 @@
 //! stage starting from the previous stage's trajectory ([`crate::guess::warm_start`]),
 //! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9).
 
+use crate::collision::CollisionCheck;
 use crate::task::{Formulation, Problem};
 use crate::transcription::{Transcription, TranscriptionError};
 use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
@@ -47,6 +48,8 @@ pub struct Outcome {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stage {
     pub intervals: usize,
+    /// Whether the stage had the task's obstacles (see `method.obstacle_continuation`).
+    pub obstacles: bool,
     pub status: SolveStatus,
     pub iterations: usize,
     pub solve_seconds: f64,
@@ -80,14 +83,26 @@ pub fn solve_task(
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
-    let mut meshes = problem.method.continuation.clone();
-    meshes.push(problem.method.intervals);
+    let mut meshes: Vec<(usize, bool)> = problem
+        .method
+        .continuation
+        .iter()
+        .chain([&problem.method.intervals])
+        .map(|&m| (m, true))
+        .collect();
+    let has_obstacles = problem
+        .collisions
+        .iter()
+        .any(|c| matches!(c, CollisionCheck::LinkObstacle { .. }));
+    if has_obstacles && problem.method.obstacle_continuation && start.is_none() {
+        meshes.insert(0, (meshes[0].0, false));
+    }
     let started = std::time::Instant::now();
     let mut stages = Vec::new();
     let mut previous: Option<Samples> = start.cloned();
     let last = meshes.len() - 1;
-    for (k, &intervals) in meshes.iter().enumerate() {
-        let p = stage_problem(&problem, intervals, previous.is_some());
+    for (k, &(intervals, obstacles)) in meshes.iter().enumerate() {
+        let p = stage_problem(&problem, intervals, obstacles, previous.is_some());
         let mut nlp = Transcription::new(p)?;
         if let Some(prev) = &previous {
             let x = crate::guess::warm_start(&nlp, prev)?;
@@ -101,6 +116,7 @@ pub fn solve_task(
         let (outcome, nlp) = solve_transcription(nlp, solver, &opts, observer);
         stages.push(Stage {
             intervals,
+            obstacles,
             status: outcome.solution.status,
             iterations: outcome.solution.iterations,
             solve_seconds: outcome.solution.solve_seconds,
@@ -124,11 +140,15 @@ pub fn solve_task(
 }
 
 /// The problem of one continuation stage: `intervals` intervals, the file's B-spline
-/// control points where they fit that mesh (else its default), no further stages, and
-/// no IK guess when a warm start replaces it anyway.
-fn stage_problem(problem: &Problem, intervals: usize, warm: bool) -> Problem {
+/// control points where they fit that mesh (else its default), the obstacles or not,
+/// no further stages, and no IK guess when a warm start replaces it anyway.
+fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool, warm: bool) -> Problem {
     let mut p = problem.clone();
     p.method.continuation.clear();
+    if !obstacles {
+        p.collisions
+            .retain(|c| !matches!(c, CollisionCheck::LinkObstacle { .. }));
+    }
     if intervals != p.method.intervals {
         p.method.intervals = intervals;
         if p.method.control_points.is_some_and(|k| k > intervals + 3) {

@@ -282,6 +282,10 @@ pub struct MethodSpec {
     /// Coarser interval counts solved first, each stage warm-starting the next.
     #[serde(default)]
     pub continuation: Vec<usize>,
+    /// With obstacles, solve first without them (on the first mesh) and warm-start the
+    /// solve with them from that motion.
+    #[serde(default = "default_true")]
+    pub obstacle_continuation: bool,
 }
 
 /// How the default initial guess is built.
@@ -298,6 +302,9 @@ pub enum GuessChoice {
     Linear,
 }
 
+fn default_true() -> bool {
+    true
+}
 fn default_formulation() -> Formulation {
     Formulation::DifferentialInclusion
 }
@@ -331,6 +338,7 @@ impl Default for MethodSpec {
             time_limit: None,
             guess: GuessChoice::Auto,
             continuation: Vec::new(),
+            obstacle_continuation: true,
         }
     }
 }

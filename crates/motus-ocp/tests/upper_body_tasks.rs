@@ -1,23 +1,25 @@
-//! The shipped 30-DOF upper-body reach solves from its file with default settings.
+//! The shipped 30-DOF upper-body tasks solve from their files with default settings,
+//! and their motions do what the files ask.
 
 use motus_model::dynamics::{forward_kinematics, point_position};
-use motus_ocp::{load_task, solve_problem};
+use motus_model::Model;
+use motus_ocp::ad::{LocalFunction, Scratch};
+use motus_ocp::collision::{CollisionBlock, CollisionCheck};
+use motus_ocp::{load_task, solve_task, Outcome, Problem};
 use motus_solve::{PounceSolver, SolverOptions};
 use std::path::PathBuf;
+use std::sync::Arc;
 
-#[test]
-fn upper_body_reach_solves_and_stops_at_the_target() {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/upper-body/reach.toml");
-    let (_, p) = load_task(&path).unwrap();
-    let model = p.model.clone();
-    let (point, target) = p.final_points[0];
-    assert!(
-        !p.collisions.is_empty(),
-        "the model's self-collision pairs are enforced"
-    );
-    let (o, nlp) = solve_problem(
-        p,
+fn example(name: &str) -> Problem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/upper-body")
+        .join(format!("{name}.toml"));
+    load_task(&path).unwrap().1
+}
+
+fn solve(p: &Problem) -> Outcome {
+    let (o, nlp) = solve_task(
+        p.clone(),
         &PounceSolver,
         &SolverOptions::default(),
         None,
@@ -26,26 +28,39 @@ fn upper_body_reach_solves_and_stops_at_the_target() {
     .unwrap();
     assert!(nlp.has_exact_hessian());
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    o
+}
+
+/// The end-effector targets are reached and the motion ends at rest.
+fn assert_targets_reached_at_rest(p: &Problem, o: &Outcome) {
+    let model = &p.model;
     let tr = &o.trajectory;
-    let mut data = motus_model::Data::<f64>::new(&model);
-    forward_kinematics(&model, &mut data, tr.q.last().unwrap());
-    let pt = &model.points[point];
-    let x = point_position(&data, pt.link, &pt.position).0;
-    for a in 0..3 {
-        assert!(
-            (x[a] - target[a]).abs() < 1e-6,
-            "hand {x:?} vs target {target:?}"
-        );
+    let mut data = motus_model::Data::<f64>::new(model);
+    forward_kinematics(model, &mut data, tr.q.last().unwrap());
+    for &(point, target) in &p.final_points {
+        let pt = &model.points[point];
+        let x = point_position(&data, pt.link, &pt.position).0;
+        for a in 0..3 {
+            assert!(
+                (x[a] - target[a]).abs() < 1e-6,
+                "{} at {x:?}, target {target:?}",
+                pt.name
+            );
+        }
     }
     assert!(
         tr.qd.last().unwrap().iter().all(|v| v.abs() < 1e-6),
         "the motion ends at rest"
     );
-    // Joint and torque limits hold on the reconstructed motion (small tolerance between points).
-    for (q, tau) in tr.q.iter().zip(&tr.tau) {
+}
+
+/// Joint and torque limits hold on the reconstructed motion (within a tolerance
+/// between the evaluation points, where they are not imposed).
+fn assert_limits_hold(model: &Model, o: &Outcome, q_tolerance: f64) {
+    for (q, tau) in o.trajectory.q.iter().zip(&o.trajectory.tau) {
         for (j, joint) in model.joints.iter().enumerate() {
             assert!(
-                q[j] >= joint.q_lower - 1e-3 && q[j] <= joint.q_upper + 1e-3,
+                q[j] >= joint.q_lower - q_tolerance && q[j] <= joint.q_upper + q_tolerance,
                 "{} = {}",
                 joint.name,
                 q[j]
@@ -58,4 +73,114 @@ fn upper_body_reach_solves_and_stops_at_the_target() {
             );
         }
     }
+}
+
+/// The smallest clearance to the task's obstacles over the sampled motion, m.
+fn obstacle_clearance(p: &Problem, o: &Outcome) -> f64 {
+    let model = &p.model;
+    let n = model.dof();
+    let block = CollisionBlock {
+        problem: Arc::new(p.clone()),
+        q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
+        inputs: n,
+        pairs: p
+            .collisions
+            .iter()
+            .filter(|c| matches!(c, CollisionCheck::LinkObstacle { .. }))
+            .cloned()
+            .collect(),
+    };
+    assert!(!block.pairs.is_empty());
+    let mut sc = Scratch::<f64>::new(model);
+    let mut out = vec![0.0; block.outputs()];
+    let mut least = f64::INFINITY;
+    for q in &o.trajectory.q {
+        block.eval(q, &mut out, &mut sc);
+        least = out.iter().copied().fold(least, f64::min);
+    }
+    least
+}
+
+#[test]
+fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
+    let reach = example("reach");
+    assert!(
+        !reach.collisions.is_empty(),
+        "the model's self-collision pairs are enforced"
+    );
+    let o = solve(&reach);
+    assert_targets_reached_at_rest(&reach, &o);
+    assert_limits_hold(&reach.model, &o, 1e-3);
+
+    let around = example("reach-around-obstacle");
+    let margin = around.collision_margin;
+    assert!(margin > 0.0);
+    let free_clearance = obstacle_clearance(&around, &o);
+    // The ball sits where the free reach's hand passes.
+    assert!(
+        free_clearance < 0.0,
+        "free reach clearance {free_clearance} m"
+    );
+    let oa = solve(&around);
+    assert_targets_reached_at_rest(&around, &oa);
+    assert_limits_hold(&around.model, &oa, 1e-3);
+    // First without the ball, then with it.
+    assert_eq!(oa.stages.len(), 2);
+    assert!(!oa.stages[0].obstacles && oa.stages[1].obstacles);
+    // The margin holds at the evaluation points; between them the sampled motion
+    // still clears the ball.
+    let clearance = obstacle_clearance(&around, &oa);
+    assert!(clearance > 0.5 * margin, "clearance {clearance} m");
+    assert!(oa.solution.objective > o.solution.objective);
+}
+
+#[test]
+fn minimum_time_reach_is_limited_by_the_model() {
+    let p = example("reach-min-time");
+    let motus_ocp::task::FinalTime::Free { lower, upper, .. } = p.time else {
+        panic!("free final time");
+    };
+    let o = solve(&p);
+    assert_targets_reached_at_rest(&p, &o);
+    // A 0.12 s motion on 20 intervals: up to 2 mrad past a limit between points.
+    assert_limits_hold(&p.model, &o, 5e-3);
+    // Strictly inside the time bounds, faster than the 1 s reach: some torque or
+    // velocity limit is what stops it.
+    assert!(o.final_time > lower * 1.1 && o.final_time < 0.5 * upper.min(1.0));
+    let saturated = o
+        .trajectory
+        .tau
+        .iter()
+        .zip(&o.trajectory.qd)
+        .any(|(tau, qd)| {
+            p.model.joints.iter().enumerate().any(|(j, joint)| {
+                tau[j] >= 0.99 * joint.tau_upper
+                    || tau[j] <= 0.99 * joint.tau_lower
+                    || qd[j].abs() >= 0.99 * joint.velocity_limit
+            })
+        });
+    assert!(saturated, "no limit is active at T = {}", o.final_time);
+}
+
+#[test]
+fn lift_and_place_carries_the_box_to_the_shelf() {
+    let p = example("lift-and-place");
+    assert_eq!(p.loads.len(), 2);
+    assert!(p.loads.iter().all(|l| l.force[2] < 0.0));
+    let o = solve(&p);
+    assert_targets_reached_at_rest(&p, &o);
+    assert_limits_hold(&p.model, &o, 1e-3);
+    // Holding the box still at the start costs more torque than holding the arms.
+    let mut no_load = p.clone();
+    no_load.loads.clear();
+    let mut data = motus_model::Data::<f64>::new(&p.model);
+    let zeros = vec![0.0; p.model.dof()];
+    let q0 = &o.trajectory.q[0];
+    let free: Vec<f64> =
+        motus_model::dynamics::inverse_dynamics(&p.model, &mut data, q0, &zeros, &zeros, &[])
+            .to_vec();
+    let held =
+        motus_model::dynamics::inverse_dynamics(&p.model, &mut data, q0, &zeros, &zeros, &p.loads);
+    let shoulder = p.model.joint_index("r_shoulder_flexion").unwrap();
+    assert!(held[shoulder].abs() > free[shoulder].abs() + 5.0);
 }

@@ -79,12 +79,20 @@ pub struct ResultFile {
     pub trajectory: Trajectory,
 }
 
+fn yes() -> bool {
+    true
+}
+
 /// One stage of a continuation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StageResult {
     /// Number of time intervals of the stage.
     pub intervals: usize,
+    /// Whether the stage had the task's obstacles (`false`: the obstacle-free first
+    /// stage of `method.obstacle_continuation`).
+    #[serde(default = "yes")]
+    pub obstacles: bool,
     /// Status of the stage, as `status`.
     pub status: String,
     pub iterations: usize,
