@@ -18,7 +18,7 @@
 //! expressed in frame(j) at its origin.
 
 use crate::model::{JointKind, Model};
-use crate::spatial::{c, congruence, Real, M3, V3};
+use crate::spatial::{c, congruence, Real, Sym3, M3, V3};
 
 /// An external point force acting ON link `link` at `point` (frame(link) coordinates, m);
 /// `force` is in world coordinates, N.
@@ -29,58 +29,145 @@ pub struct ExternalForce {
     pub force: [f64; 3],
 }
 
-/// Mass properties about the frame origin: mass m, first moment h = m c and rotational
+/// Mass properties about a frame origin: mass m, first moment h = m c and rotational
 /// inertia about the origin I_o = I_c - m [c]x^2.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct SpatialInertia<S> {
-    pub mass: S,
-    pub first_moment: V3<S>,
-    pub inertia: M3<S>,
+struct Inertia<T> {
+    mass: T,
+    first_moment: V3<T>,
+    inertia: Sym3<T>,
 }
 
-impl<S: Real> SpatialInertia<S> {
-    fn zero() -> Self {
-        Self {
-            mass: S::zero(),
-            first_moment: V3::zero(),
-            inertia: M3::zero(),
-        }
-    }
-
-    /// Force (angular, linear) = I * motion (angular w, linear v).
-    #[inline(always)]
-    fn apply(&self, w: &V3<S>, v: &V3<S>) -> (V3<S>, V3<S>) {
-        let ang = self.inertia.mul_vec(w) + self.first_moment.cross(v);
-        let lin = v.scale(self.mass) + w.cross(&self.first_moment);
-        (ang, lin)
-    }
-
-    /// The same inertia seen from the parent frame, given the child's rotation and origin.
-    fn in_parent(&self, rot: &M3<S>, pos: &V3<S>) -> Self {
-        let h = rot.mul_vec(&self.first_moment);
-        let p = M3::skew(pos);
-        let hx = M3::skew(&h);
-        let mut inertia = congruence(rot, &self.inertia);
-        let pp = p.mul(&p);
-        let cross = p.mul(&hx).add(&hx.mul(&p));
-        for i in 0..3 {
-            for j in 0..3 {
-                inertia.0[i][j] -= self.mass * pp.0[i][j] + cross.0[i][j];
-            }
-        }
-        Self {
-            mass: self.mass,
-            first_moment: h + pos.scale(self.mass),
-            inertia,
-        }
-    }
-
+impl<S: Real> Inertia<S> {
     fn add(&mut self, o: &Self) {
         self.mass += o.mass;
         self.first_moment += o.first_moment;
         self.inertia = self.inertia.add(&o.inertia);
     }
+
+    /// Moves the reference point to `-r` (the old origin sits at `r` in the new one):
+    /// I_o' = I_o - (g r^T + r g^T) + 2 (r . g) 1 with g = h + m r / 2, h' = h + m r.
+    /// Here for r = (0, 0, d).
+    #[inline(always)]
+    fn shift_z(&mut self, d: S) {
+        let h = self.first_moment.0;
+        let gz = h[2] + self.mass * d * 0.5;
+        let t = d * gz * 2.0;
+        let i = &mut self.inertia.0;
+        i[0] += t;
+        i[1] += t;
+        i[4] -= d * h[0];
+        i[5] -= d * h[1];
+        self.first_moment.0[2] += self.mass * d;
+    }
+
+    /// [`Self::shift_z`] for r = (a, 0, 0).
+    #[inline(always)]
+    fn shift_x(&mut self, a: f64) {
+        let h = self.first_moment.0;
+        let gx = h[0] + self.mass * (a * 0.5);
+        let t = gx * (2.0 * a);
+        let i = &mut self.inertia.0;
+        i[1] += t;
+        i[2] += t;
+        i[3] -= h[1] * a;
+        i[4] -= h[2] * a;
+        self.first_moment.0[0] += self.mass * a;
+    }
 }
+
+/// Constants of joint `j` for the passes in joint frames. Frame j' ("joint frame") is
+/// frame(parent) moved by Rz(theta) Tz(d): its z axis is the joint axis and frame(j) =
+/// frame j' Tx(a) Rx(alpha). RNEA and CRBA run in these frames, where a joint's motion
+/// subspace is a unit axis and each step is two planar rotations and two shifts along
+/// a coordinate axis.
+#[derive(Debug, Clone, Copy)]
+struct JointFrame {
+    /// Parent index, [`WORLD`] for the world.
+    parent: usize,
+    revolute: bool,
+    theta0: f64,
+    d0: f64,
+    /// sin and cos of theta0 (prismatic joints: constant).
+    theta0_sin_cos: (f64, f64),
+    /// Tx(a) Rx(alpha) of this joint: a, sin alpha, cos alpha.
+    a: f64,
+    sa: f64,
+    ca: f64,
+    /// The same for the parent (identity for the world), and cos, sin of 2 alpha.
+    pa: f64,
+    psa: f64,
+    pca: f64,
+    pc2: f64,
+    ps2: f64,
+    /// No mass and no inertia: no force of its own.
+    massless: bool,
+    /// The link's mass properties about the origin of frame j', in its axes.
+    link: Inertia<f64>,
+}
+
+const WORLD: usize = usize::MAX;
+
+impl JointFrame {
+    fn new(model: &Model, j: usize) -> Self {
+        let joint = &model.joints[j];
+        let link = &model.links[j];
+        let (sa, ca) = joint.alpha.sin_cos();
+        let (parent, pa, psa, pca, p2) = match joint.parent {
+            None => (WORLD, 0.0, 0.0, 1.0, 0.0),
+            Some(p) => {
+                let pj = &model.joints[p];
+                let (s, c) = pj.alpha.sin_cos();
+                (p, pj.a, s, c, 2.0 * pj.alpha)
+            }
+        };
+        // Frame(j) -> j': rotation Rx(alpha), origin (a, 0, 0).
+        let rx = M3::<f64>([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]]);
+        let m = link.mass;
+        let com = rx.mul_vec(&V3(link.com)) + V3([joint.a, 0.0, 0.0]);
+        let ic = congruence(&rx, &M3(link.inertia));
+        let cx = M3::skew(&com);
+        let cc = cx.mul(&cx);
+        let mut io = ic;
+        for (i, row) in io.0.iter_mut().enumerate() {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v -= m * cc.0[i][k];
+            }
+        }
+        Self {
+            parent,
+            revolute: joint.kind == JointKind::Revolute,
+            theta0: joint.theta0,
+            d0: joint.d0,
+            theta0_sin_cos: joint.theta0.sin_cos(),
+            a: joint.a,
+            sa,
+            ca,
+            pa,
+            psa,
+            pca,
+            pc2: p2.cos(),
+            ps2: p2.sin(),
+            massless: m == 0.0 && link.inertia == [[0.0; 3]; 3],
+            link: Inertia {
+                mass: m,
+                first_moment: com.scale(m),
+                inertia: Sym3::from_m3(&io),
+            },
+        }
+    }
+}
+
+/// The configuration-dependent part of a joint transform: sin and cos of theta, and d.
+#[derive(Debug, Clone, Copy)]
+struct JointState<S> {
+    st: S,
+    ct: S,
+    d: S,
+}
+
+/// A spatial vector (angular, linear) in a joint frame at its origin.
+type Spatial<S> = (V3<S>, V3<S>);
 
 /// Preallocated workspace for one model and one scalar type. One per thread.
 #[derive(Debug, Clone)]
@@ -93,13 +180,12 @@ pub struct Data<S> {
     /// World rotation and origin of frame(j).
     pub world_rotation: Vec<M3<S>>,
     pub world_translation: Vec<V3<S>>,
-    axis_angular: Vec<V3<S>>,
-    axis_linear: Vec<V3<S>>,
-    inertia: Vec<SpatialInertia<S>>,
-    composite: Vec<SpatialInertia<S>>,
-    velocity: Vec<(V3<S>, V3<S>)>,
-    acceleration: Vec<(V3<S>, V3<S>)>,
-    force: Vec<(V3<S>, V3<S>)>,
+    frames: Vec<JointFrame>,
+    state: Vec<JointState<S>>,
+    composite: Vec<Inertia<S>>,
+    velocity: Vec<Spatial<S>>,
+    acceleration: Vec<Spatial<S>>,
+    force: Vec<Spatial<S>>,
     /// Result of the last inverse dynamics call, length n.
     pub tau: Vec<S>,
     /// Result of the last mass matrix call, row-major n x n (after [`forward_dynamics`]:
@@ -108,58 +194,30 @@ pub struct Data<S> {
     /// Result of the last forward dynamics call, length n.
     pub qdd: Vec<S>,
     zeros: Vec<S>,
-    /// sin and cos of each joint's constant alpha (trigonometry is a large share of FK).
-    alpha_sin_cos: Vec<(f64, f64)>,
 }
 
 impl<S: Real> Data<S> {
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
-        let mut axis_angular = Vec::with_capacity(n);
-        let mut axis_linear = Vec::with_capacity(n);
-        let mut inertia = Vec::with_capacity(n);
-        for (joint, link) in model.joints.iter().zip(&model.links) {
-            let (sa, ca) = joint.alpha.sin_cos();
-            // The parent's z axis in frame(j): Rx(alpha)^T e_z.
-            let z = V3::from_f64([0.0, sa, ca]);
-            match joint.kind {
-                JointKind::Revolute => {
-                    // Frame(j) origin relative to the parent origin, in frame(j) axes.
-                    let r = V3::from_f64([joint.a, joint.d0 * sa, joint.d0 * ca]);
-                    axis_angular.push(z);
-                    axis_linear.push(z.cross(&r));
-                }
-                JointKind::Prismatic => {
-                    axis_angular.push(V3::zero());
-                    axis_linear.push(z);
-                }
-            }
-            let m = link.mass;
-            let com = V3::<f64>::from_f64(link.com);
-            let cx = M3::skew(&com);
-            let cc = cx.mul(&cx);
-            let mut io = link.inertia;
-            for (i, row) in io.iter_mut().enumerate() {
-                for (k, v) in row.iter_mut().enumerate() {
-                    *v -= m * cc.0[i][k];
-                }
-            }
-            inertia.push(SpatialInertia {
-                mass: c(m),
-                first_moment: V3::from_f64(com.scale(m).0),
-                inertia: M3::from_f64(io),
-            });
-        }
+        let zero = JointState {
+            st: S::zero(),
+            ct: S::one(),
+            d: S::zero(),
+        };
+        let no_inertia = Inertia {
+            mass: S::zero(),
+            first_moment: V3::zero(),
+            inertia: Sym3([S::zero(); 6]),
+        };
         Self {
             n,
             rotation: vec![M3::identity(); n],
             translation: vec![V3::zero(); n],
             world_rotation: vec![M3::identity(); n],
             world_translation: vec![V3::zero(); n],
-            axis_angular,
-            axis_linear,
-            inertia,
-            composite: vec![SpatialInertia::zero(); n],
+            frames: (0..n).map(|j| JointFrame::new(model, j)).collect(),
+            state: vec![zero; n],
+            composite: vec![no_inertia; n],
             velocity: vec![(V3::zero(), V3::zero()); n],
             acceleration: vec![(V3::zero(), V3::zero()); n],
             force: vec![(V3::zero(), V3::zero()); n],
@@ -167,7 +225,6 @@ impl<S: Real> Data<S> {
             mass_matrix: vec![S::zero(); n * n],
             qdd: vec![S::zero(); n],
             zeros: vec![S::zero(); n],
-            alpha_sin_cos: model.joints.iter().map(|j| j.alpha.sin_cos()).collect(),
         }
     }
 
@@ -176,34 +233,65 @@ impl<S: Real> Data<S> {
     }
 }
 
-/// Joint transforms and world placements of every frame (eqs. 2, 5).
-pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
-    for (j, joint) in model.joints.iter().enumerate() {
-        let (theta, d) = match joint.kind {
-            JointKind::Revolute => (q[j] + joint.theta0, c::<S>(joint.d0)),
-            JointKind::Prismatic => (c::<S>(joint.theta0), q[j] + joint.d0),
+/// sin and cos of theta and d of every joint: the only trigonometry of the passes.
+fn joint_states<S: Real>(data: &mut Data<S>, q: &[S]) {
+    let q = &q[..data.n];
+    for ((s, f), &qj) in data.state.iter_mut().zip(&data.frames).zip(q) {
+        *s = if f.revolute {
+            let (st, ct) = (qj + f.theta0).sin_cos();
+            JointState { st, ct, d: c(f.d0) }
+        } else {
+            let (st, ct) = f.theta0_sin_cos;
+            JointState {
+                st: c(st),
+                ct: c(ct),
+                d: qj + f.d0,
+            }
         };
-        let (st, ct) = theta.sin_cos();
-        let (sa, ca) = data.alpha_sin_cos[j];
+    }
+}
+
+/// Joint transforms and world placements from the joint states.
+fn placements<S: Real>(data: &mut Data<S>) {
+    for j in 0..data.n {
+        let f = &data.frames[j];
+        let JointState { st, ct, d } = data.state[j];
+        let (sa, ca) = (f.sa, f.ca);
         let z = S::zero();
-        data.rotation[j] = M3([
+        let rot = M3([
             [ct, -st * ca, st * sa],
             [st, ct * ca, -ct * sa],
             [z, c(sa), c(ca)],
         ]);
-        data.translation[j] = V3([ct * joint.a, st * joint.a, d]);
-        match joint.parent {
-            None => {
-                data.world_rotation[j] = data.rotation[j];
-                data.world_translation[j] = data.translation[j];
+        let pos = V3([ct * f.a, st * f.a, d]);
+        data.rotation[j] = rot;
+        data.translation[j] = pos;
+        if f.parent == WORLD {
+            data.world_rotation[j] = rot;
+            data.world_translation[j] = pos;
+        } else {
+            // W_p Rz(theta) Rx(alpha) as two planar rotations of each row.
+            let wp = data.world_rotation[f.parent];
+            let mut w = wp;
+            for row in &mut w.0 {
+                let [r0, r1, r2] = *row;
+                let b0 = ct * r0 + st * r1;
+                let b1 = ct * r1 - st * r0;
+                *row = [b0, b1 * ca + r2 * sa, r2 * ca - b1 * sa];
             }
-            Some(p) => {
-                data.world_rotation[j] = data.world_rotation[p].mul(&data.rotation[j]);
-                data.world_translation[j] = data.world_translation[p]
-                    + data.world_rotation[p].mul_vec(&data.translation[j]);
-            }
+            // t_p + W_p (a cos theta, a sin theta, d) = t_p + a (W_p Rz).col(0) + d W_p.col(2)
+            let t = data.world_translation[f.parent] + w.col(0).scale(c(f.a)) + wp.col(2).scale(d);
+            data.world_rotation[j] = w;
+            data.world_translation[j] = t;
         }
     }
+}
+
+/// Joint transforms and world placements of every frame (eqs. 2, 5).
+pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
+    debug_assert_eq!(model.dof(), data.n, "data of another model");
+    joint_states(data, q);
+    placements(data);
 }
 
 /// World position of a point fixed on `link` (eq. 4). Needs [`forward_kinematics`].
@@ -308,7 +396,8 @@ pub fn com_heights<S: Real>(model: &Model, data: &Data<S>, heights: &mut [S]) {
 }
 
 /// Inverse dynamics by recursive Newton-Euler, eq. (7): writes `data.tau` and returns it.
-/// Includes gravity, stiffness K (q - q^N) and the external forces.
+/// Includes gravity, stiffness K (q - q^N) and the external forces. Leaves the world
+/// placements of [`forward_kinematics`] in `data` too (callers read points after it).
 pub fn inverse_dynamics<'a, S: Real>(
     model: &Model,
     data: &'a mut Data<S>,
@@ -318,96 +407,194 @@ pub fn inverse_dynamics<'a, S: Real>(
     external: &[ExternalForce],
 ) -> &'a [S] {
     forward_kinematics(model, data, q);
-    let g = V3::<S>::from_f64(model.gravity);
-    for (j, joint) in model.joints.iter().enumerate() {
-        let rot = data.rotation[j];
-        let pos = data.translation[j];
-        let (wp, vp, ap_ang, ap_lin) = match joint.parent {
-            None => (V3::zero(), V3::zero(), V3::zero(), -g),
-            Some(p) => (
-                data.velocity[p].0,
-                data.velocity[p].1,
-                data.acceleration[p].0,
-                data.acceleration[p].1,
-            ),
+    rnea(model, data, q, qd, qdd, external);
+    &data.tau
+}
+
+/// Moves a force (moment at the origin, force) from joint frame j' to the joint frame
+/// of the parent: Tz(d), Rz(theta), then Rx(alpha_p), Tx(a_p).
+#[inline(always)]
+fn force_to_parent<S: Real>(f: &JointFrame, s: &JointState<S>, (n, l): Spatial<S>) -> Spatial<S> {
+    let [nx, ny, nz] = n.0;
+    let [lx, ly, _] = l.0;
+    // (0, 0, d) x l
+    let n = V3([nx - s.d * ly, ny + s.d * lx, nz]).rot_z(s.ct, s.st);
+    let l = l.rot_z(s.ct, s.st);
+    let n = n.rot_x(f.pca, f.psa);
+    let l = l.rot_x(f.pca, f.psa);
+    // (a_p, 0, 0) x l
+    let [nx, ny, nz] = n.0;
+    let [_, ly, lz] = l.0;
+    (V3([nx, ny - lz * f.pa, nz + ly * f.pa]), l)
+}
+
+/// RNEA in joint frames from the joint states (and, for external forces, the world
+/// placements); writes `data.tau`.
+fn rnea<S: Real>(
+    model: &Model,
+    data: &mut Data<S>,
+    q: &[S],
+    qd: &[S],
+    qdd: &[S],
+    external: &[ExternalForce],
+) {
+    let n = data.n;
+    let (q, qd, qdd) = (&q[..n], &qd[..n], &qdd[..n]);
+    let minus_g = -V3::<S>::from_f64(model.gravity);
+    for j in 0..n {
+        let f = &data.frames[j];
+        let s = &data.state[j];
+        let (mut w, mut v, mut aw, mut av) = if f.parent == WORLD {
+            (V3::zero(), V3::zero(), V3::zero(), minus_g)
+        } else {
+            let (w, v) = data.velocity[f.parent];
+            let (aw, av) = data.acceleration[f.parent];
+            // Parent joint frame -> parent frame: origin to (a_p, 0, 0), then Rx(alpha_p)^T.
+            let a = f.pa;
+            let v = v + V3([S::zero(), w.0[2] * a, -(w.0[1] * a)]);
+            let av = av + V3([S::zero(), aw.0[2] * a, -(aw.0[1] * a)]);
+            (
+                w.rot_x_tr(f.pca, f.psa),
+                v.rot_x_tr(f.pca, f.psa),
+                aw.rot_x_tr(f.pca, f.psa),
+                av.rot_x_tr(f.pca, f.psa),
+            )
         };
-        let sw = data.axis_angular[j];
-        let sv = data.axis_linear[j];
-        let sw_qd = sw.scale(qd[j]);
-        let sv_qd = sv.scale(qd[j]);
-        let w = rot.tr_mul_vec(&wp) + sw_qd;
-        let v = rot.tr_mul_vec(&(vp + wp.cross(&pos))) + sv_qd;
-        let a_ang = rot.tr_mul_vec(&ap_ang) + sw.scale(qdd[j]) + w.cross(&sw_qd);
-        let a_lin = rot.tr_mul_vec(&(ap_lin + ap_ang.cross(&pos)))
-            + sv.scale(qdd[j])
-            + w.cross(&sv_qd)
-            + v.cross(&sw_qd);
+        // Parent frame -> j': Rz(theta)^T, then origin to (0, 0, d).
+        w = w.rot_z_tr(s.ct, s.st);
+        v = v.rot_z_tr(s.ct, s.st);
+        aw = aw.rot_z_tr(s.ct, s.st);
+        av = av.rot_z_tr(s.ct, s.st);
+        v.0[0] += w.0[1] * s.d;
+        v.0[1] -= w.0[0] * s.d;
+        av.0[0] += aw.0[1] * s.d;
+        av.0[1] -= aw.0[0] * s.d;
+        // Joint motion S qd along z and the velocity product v x S qd.
+        let (qdj, qddj) = (qd[j], qdd[j]);
+        if f.revolute {
+            w.0[2] += qdj;
+            aw += V3([w.0[1] * qdj, -(w.0[0] * qdj), qddj]);
+            av += V3([v.0[1] * qdj, -(v.0[0] * qdj), S::zero()]);
+        } else {
+            v.0[2] += qdj;
+            av += V3([w.0[1] * qdj, -(w.0[0] * qdj), qddj]);
+        }
         data.velocity[j] = (w, v);
-        data.acceleration[j] = (a_ang, a_lin);
-        let inertia = &data.inertia[j];
-        let (ia_ang, ia_lin) = inertia.apply(&a_ang, &a_lin);
-        let (h_ang, h_lin) = inertia.apply(&w, &v);
-        let f_ang = ia_ang + w.cross(&h_ang) + v.cross(&h_lin);
-        let f_lin = ia_lin + w.cross(&h_lin);
-        data.force[j] = (f_ang, f_lin);
+        data.acceleration[j] = (aw, av);
+        data.force[j] = if f.massless {
+            (V3::zero(), V3::zero())
+        } else {
+            // I a + v x* I v, with v x (m v + w x h) = v x (w x h).
+            let i = &f.link;
+            let wh = -w.crossed_by(&i.first_moment);
+            let iv_ang = i.inertia.mul_vec(&w) + v.crossed_by(&i.first_moment);
+            let iv_lin = v.scale(c(i.mass)) + wh;
+            let f_ang = i.inertia.mul_vec(&aw)
+                + av.crossed_by(&i.first_moment)
+                + w.cross(&iv_ang)
+                + v.cross(&wh);
+            let f_lin = av.scale(c(i.mass)) - aw.crossed_by(&i.first_moment) + w.cross(&iv_lin);
+            (f_ang, f_lin)
+        };
     }
     for ext in external {
         let k = ext.link;
-        let f_local = data.world_rotation[k].tr_mul_vec(&V3::from_f64(ext.force));
-        let p = V3::<S>::from_f64(ext.point);
-        data.force[k].0 -= p.cross(&f_local);
-        data.force[k].1 -= f_local;
+        let f = &data.frames[k];
+        // World -> frame(k) -> k': Rx(alpha_k), origin (a_k, 0, 0).
+        let force = data.world_rotation[k]
+            .tr_mul_vec(&V3::from_f64(ext.force))
+            .rot_x(f.ca, f.sa);
+        let p = V3::<S>::from_f64(ext.point).rot_x(f.ca, f.sa) + V3::from_f64([f.a, 0.0, 0.0]);
+        data.force[k].0 -= p.cross(&force);
+        data.force[k].1 -= force;
     }
-    for j in (0..model.dof()).rev() {
-        let joint = &model.joints[j];
-        let (f_ang, f_lin) = data.force[j];
-        data.tau[j] = data.axis_angular[j].dot(&f_ang) + data.axis_linear[j].dot(&f_lin);
+    for (j, joint) in model.joints.iter().enumerate().rev() {
+        let f = &data.frames[j];
+        let force = data.force[j];
+        let mut tau = if f.revolute {
+            force.0 .0[2]
+        } else {
+            force.1 .0[2]
+        };
         if joint.stiffness != 0.0 {
-            data.tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+            tau += (q[j] - joint.q_natural) * joint.stiffness;
         }
-        if let Some(p) = joint.parent {
-            let rot = data.rotation[j];
-            let rf = rot.mul_vec(&f_lin);
-            let rn = rot.mul_vec(&f_ang) + data.translation[j].cross(&rf);
-            data.force[p].0 += rn;
-            data.force[p].1 += rf;
+        data.tau[j] = tau;
+        if f.parent != WORLD {
+            let (pn, pl) = force_to_parent(f, &data.state[j], force);
+            let parent = &mut data.force[f.parent];
+            parent.0 += pn;
+            parent.1 += pl;
         }
     }
-    &data.tau
 }
 
 /// Joint-space mass matrix M(q) by the composite rigid body algorithm; writes
 /// `data.mass_matrix` (row-major n x n). Computes the kinematics itself.
 pub fn mass_matrix<'a, S: Real>(model: &Model, data: &'a mut Data<S>, q: &[S]) -> &'a [S] {
     forward_kinematics(model, data, q);
-    let n = model.dof();
-    data.composite.copy_from_slice(&data.inertia);
+    crba(data);
+    &data.mass_matrix
+}
+
+/// CRBA in joint frames from the joint states; writes `data.mass_matrix`.
+fn crba<S: Real>(data: &mut Data<S>) {
+    let n = data.n;
+    for (ic, f) in data.composite.iter_mut().zip(&data.frames) {
+        let l = &f.link;
+        *ic = Inertia {
+            mass: c(l.mass),
+            first_moment: V3::from_f64(l.first_moment.0),
+            inertia: Sym3(l.inertia.0.map(c)),
+        };
+    }
+    for j in (0..n).rev() {
+        let f = &data.frames[j];
+        if f.parent == WORLD {
+            continue;
+        }
+        let s = &data.state[j];
+        let mut ic = data.composite[j];
+        // j' -> parent frame -> parent joint frame, as in `force_to_parent`.
+        ic.inertia = ic.inertia.rot_z(s.ct, s.st);
+        ic.first_moment = ic.first_moment.rot_z(s.ct, s.st);
+        ic.shift_z(s.d);
+        ic.inertia = ic.inertia.rot_x(f.pca, f.psa, f.pc2, f.ps2);
+        ic.first_moment = ic.first_moment.rot_x(f.pca, f.psa);
+        ic.shift_x(f.pa);
+        data.composite[f.parent].add(&ic);
+    }
     // Entries between joints on different branches stay zero.
     data.mass_matrix.iter_mut().for_each(|m| *m = S::zero());
-    for j in (0..n).rev() {
-        if let Some(p) = model.joints[j].parent {
-            let child = data.composite[j].in_parent(&data.rotation[j], &data.translation[j]);
-            data.composite[p].add(&child);
-        }
-    }
     for j in 0..n {
-        let (mut f_ang, mut f_lin) =
-            data.composite[j].apply(&data.axis_angular[j], &data.axis_linear[j]);
-        data.mass_matrix[j * n + j] =
-            data.axis_angular[j].dot(&f_ang) + data.axis_linear[j].dot(&f_lin);
+        let ic = &data.composite[j];
+        let [_, _, zz, _, xz, yz] = ic.inertia.0;
+        let [hx, hy, _] = ic.first_moment.0;
+        let z = S::zero();
+        // F = I_c S for S = (e_z, 0) or (0, e_z).
+        let (mut force, diagonal) = if data.frames[j].revolute {
+            ((V3([xz, yz, zz]), V3([-hy, hx, z])), zz)
+        } else {
+            ((V3([hy, -hx, z]), V3([z, z, ic.mass])), ic.mass)
+        };
+        data.mass_matrix[j * n + j] = diagonal;
         let mut i = j;
-        while let Some(p) = model.joints[i].parent {
-            let rot = data.rotation[i];
-            let rf = rot.mul_vec(&f_lin);
-            f_ang = rot.mul_vec(&f_ang) + data.translation[i].cross(&rf);
-            f_lin = rf;
-            i = p;
-            let mij = data.axis_angular[i].dot(&f_ang) + data.axis_linear[i].dot(&f_lin);
+        loop {
+            let f = &data.frames[i];
+            if f.parent == WORLD {
+                break;
+            }
+            force = force_to_parent(f, &data.state[i], force);
+            i = f.parent;
+            let mij = if data.frames[i].revolute {
+                force.0 .0[2]
+            } else {
+                force.1 .0[2]
+            };
             data.mass_matrix[i * n + j] = mij;
             data.mass_matrix[j * n + i] = mij;
         }
     }
-    &data.mass_matrix
 }
 
 /// Kinetic energy 1/2 qd^T M(q) qd (J).
@@ -439,13 +626,15 @@ pub fn forward_dynamics<'a, S: Real>(
     external: &[ExternalForce],
 ) -> Result<&'a [S], SingularMassMatrix> {
     let n = model.dof();
+    // One kinematics pass for both the bias forces and the mass matrix.
+    forward_kinematics(model, data, q);
     let zeros = std::mem::take(&mut data.zeros);
-    inverse_dynamics(model, data, q, qd, &zeros, external);
+    rnea(model, data, q, qd, &zeros, external);
     data.zeros = zeros;
     for i in 0..n {
         data.qdd[i] = tau[i] - data.tau[i];
     }
-    mass_matrix(model, data, q);
+    crba(data);
     cholesky_solve(&mut data.mass_matrix, n, &mut data.qdd)?;
     Ok(&data.qdd)
 }

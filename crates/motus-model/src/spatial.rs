@@ -6,7 +6,7 @@
 //! compiler keep everything in registers for every scalar type.
 
 use num_dual::DualNum;
-use std::ops::{Add, AddAssign, Neg, Sub, SubAssign};
+use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
 /// The scalar of model algorithms: `f64` or a num-dual number over `f64`.
 pub trait Real: DualNum<Primitive = f64> + Copy + Send + Sync {}
@@ -60,6 +60,43 @@ impl<S: Real> V3<S> {
     #[inline(always)]
     pub fn norm_squared(&self) -> S {
         self.dot(self)
+    }
+    /// `a x self` for `a` of another scalar type (a constant `f64` vector, typically).
+    #[inline(always)]
+    pub fn crossed_by<T: Copy>(&self, a: &V3<T>) -> Self
+    where
+        S: Mul<T, Output = S>,
+    {
+        let (a, b) = (&a.0, &self.0);
+        V3([
+            b[2] * a[1] - b[1] * a[2],
+            b[0] * a[2] - b[2] * a[0],
+            b[1] * a[0] - b[0] * a[1],
+        ])
+    }
+    /// `Rz v` for the rotation about z with cosine `c` and sine `s`.
+    #[inline(always)]
+    pub fn rot_z(&self, c: S, s: S) -> Self {
+        let [x, y, z] = self.0;
+        V3([c * x - s * y, s * x + c * y, z])
+    }
+    /// `Rz^T v`.
+    #[inline(always)]
+    pub fn rot_z_tr(&self, c: S, s: S) -> Self {
+        let [x, y, z] = self.0;
+        V3([c * x + s * y, c * y - s * x, z])
+    }
+    /// `Rx v` for the rotation about x with cosine `c` and sine `s` (constants).
+    #[inline(always)]
+    pub fn rot_x(&self, c: f64, s: f64) -> Self {
+        let [x, y, z] = self.0;
+        V3([x, y * c - z * s, y * s + z * c])
+    }
+    /// `Rx^T v`.
+    #[inline(always)]
+    pub fn rot_x_tr(&self, c: f64, s: f64) -> Self {
+        let [x, y, z] = self.0;
+        V3([x, y * c + z * s, z * c - y * s])
     }
     /// The real (f64) part of each component.
     pub fn re(&self) -> [f64; 3] {
@@ -204,4 +241,60 @@ pub fn congruence_tr<S: Real>(r: &M3<S>, a: &M3<S>) -> M3<S> {
 #[inline(always)]
 pub fn congruence<S: Real>(r: &M3<S>, a: &M3<S>) -> M3<S> {
     r.mul(&a.mul(&r.transpose()))
+}
+
+/// A symmetric 3x3 matrix (a rotational inertia) by its entries xx, yy, zz, xy, xz, yz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sym3<S>(pub [S; 6]);
+
+impl<T: Copy> Sym3<T> {
+    /// `self v` for `v` of a scalar type that `T` (the same, or `f64`) multiplies.
+    #[inline(always)]
+    pub fn mul_vec<S: Real + Mul<T, Output = S>>(&self, v: &V3<S>) -> V3<S> {
+        let [xx, yy, zz, xy, xz, yz] = self.0;
+        let [x, y, z] = v.0;
+        V3([
+            x * xx + y * xy + z * xz,
+            x * xy + y * yy + z * yz,
+            x * xz + y * yz + z * zz,
+        ])
+    }
+}
+
+impl<S: Real> Sym3<S> {
+    pub fn from_m3(m: &M3<S>) -> Self {
+        let m = &m.0;
+        Sym3([m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2]])
+    }
+    pub fn to_m3(&self) -> M3<S> {
+        let [xx, yy, zz, xy, xz, yz] = self.0;
+        M3([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    }
+    #[inline(always)]
+    pub fn add(&self, o: &Self) -> Self {
+        let mut r = *self;
+        for (a, b) in r.0.iter_mut().zip(&o.0) {
+            *a += *b;
+        }
+        r
+    }
+    /// `Rz A Rz^T` for the rotation about z with cosine `c` and sine `s`: the xy block
+    /// through the double angle, (xz, yz) as a vector.
+    #[inline(always)]
+    pub fn rot_z(&self, c: S, s: S) -> Self {
+        let [xx, yy, zz, xy, xz, yz] = self.0;
+        let (c2, s2) = (c * c - s * s, (c * s) * 2.0);
+        let (mean, half) = ((xx + yy) * 0.5, (xx - yy) * 0.5);
+        let (p, r) = (half * c2 - xy * s2, half * s2 + xy * c2);
+        Sym3([mean + p, mean - p, zz, r, c * xz - s * yz, s * xz + c * yz])
+    }
+    /// `Rx A Rx^T` for the constant rotation about x with cosine `c`, sine `s` and
+    /// `c2`, `s2` those of the double angle.
+    #[inline(always)]
+    pub fn rot_x(&self, c: f64, s: f64, c2: f64, s2: f64) -> Self {
+        let [xx, yy, zz, xy, xz, yz] = self.0;
+        let (mean, half) = ((yy + zz) * 0.5, (yy - zz) * 0.5);
+        let (p, r) = (half * c2 - yz * s2, half * s2 + yz * c2);
+        Sym3([xx, mean + p, mean - p, xy * c - xz * s, xy * s + xz * c, r])
+    }
 }
