@@ -18,7 +18,7 @@
 //! expressed in frame(j) at its origin.
 
 use crate::model::{JointKind, Model};
-use crate::spatial::{c, congruence, Real, Sym3, M3, V3};
+use crate::spatial::{c, congruence, Real, Sym3, Twist, M3, V3};
 
 /// An external point force acting ON link `link` at `point` (frame(link) coordinates, m);
 /// `force` is in world coordinates, N.
@@ -80,7 +80,7 @@ impl<S: Real> Inertia<S> {
 /// frame(parent) moved by Rz(theta) Tz(d): its z axis is the joint axis and frame(j) =
 /// frame j' Tx(a) Rx(alpha). RNEA and CRBA run in these frames, where a joint's motion
 /// subspace is a unit axis and each step is two planar rotations and two shifts along
-/// a coordinate axis.
+/// a coordinate axis; zero offsets and alpha in {0, +-pi/2} cost nothing.
 #[derive(Debug, Clone, Copy)]
 struct JointFrame {
     /// Parent index, [`WORLD`] for the world.
@@ -88,18 +88,16 @@ struct JointFrame {
     revolute: bool,
     theta0: f64,
     d0: f64,
+    /// d can be nonzero (prismatic, or d0 != 0).
+    has_d: bool,
     /// sin and cos of theta0 (prismatic joints: constant).
     theta0_sin_cos: (f64, f64),
-    /// Tx(a) Rx(alpha) of this joint: a, sin alpha, cos alpha.
+    /// Tx(a) Rx(alpha) of this joint.
     a: f64,
-    sa: f64,
-    ca: f64,
-    /// The same for the parent (identity for the world), and cos, sin of 2 alpha.
+    twist: Twist,
+    /// The same for the parent (identity for the world).
     pa: f64,
-    psa: f64,
-    pca: f64,
-    pc2: f64,
-    ps2: f64,
+    parent_twist: Twist,
     /// No mass and no inertia: no force of its own.
     massless: bool,
     /// The link's mass properties about the origin of frame j', in its axes.
@@ -112,16 +110,13 @@ impl JointFrame {
     fn new(model: &Model, j: usize) -> Self {
         let joint = &model.joints[j];
         let link = &model.links[j];
-        let (sa, ca) = joint.alpha.sin_cos();
-        let (parent, pa, psa, pca, p2) = match joint.parent {
-            None => (WORLD, 0.0, 0.0, 1.0, 0.0),
-            Some(p) => {
-                let pj = &model.joints[p];
-                let (s, c) = pj.alpha.sin_cos();
-                (p, pj.a, s, c, 2.0 * pj.alpha)
-            }
+        let twist = Twist::new(joint.alpha);
+        let (parent, pa, parent_twist) = match joint.parent {
+            None => (WORLD, 0.0, Twist::Zero),
+            Some(p) => (p, model.joints[p].a, Twist::new(model.joints[p].alpha)),
         };
         // Frame(j) -> j': rotation Rx(alpha), origin (a, 0, 0).
+        let (sa, ca) = twist.sin_cos();
         let rx = M3::<f64>([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]]);
         let m = link.mass;
         let com = rx.mul_vec(&V3(link.com)) + V3([joint.a, 0.0, 0.0]);
@@ -134,20 +129,18 @@ impl JointFrame {
                 *v -= m * cc.0[i][k];
             }
         }
+        let revolute = joint.kind == JointKind::Revolute;
         Self {
             parent,
-            revolute: joint.kind == JointKind::Revolute,
+            revolute,
             theta0: joint.theta0,
             d0: joint.d0,
+            has_d: !revolute || joint.d0 != 0.0,
             theta0_sin_cos: joint.theta0.sin_cos(),
             a: joint.a,
-            sa,
-            ca,
+            twist,
             pa,
-            psa,
-            pca,
-            pc2: p2.cos(),
-            ps2: p2.sin(),
+            parent_twist,
             massless: m == 0.0 && link.inertia == [[0.0; 3]; 3],
             link: Inertia {
                 mass: m,
@@ -173,11 +166,12 @@ type Spatial<S> = (V3<S>, V3<S>);
 #[derive(Debug, Clone)]
 pub struct Data<S> {
     n: usize,
-    /// Rotation parent <- frame(j).
+    /// Rotation parent <- frame(j) (by [`forward_kinematics`]).
     pub rotation: Vec<M3<S>>,
-    /// Origin of frame(j) in parent coordinates.
+    /// Origin of frame(j) in parent coordinates (by [`forward_kinematics`]).
     pub translation: Vec<V3<S>>,
-    /// World rotation and origin of frame(j).
+    /// World rotation and origin of frame(j) (by [`forward_kinematics`] and
+    /// [`inverse_dynamics`]).
     pub world_rotation: Vec<M3<S>>,
     pub world_translation: Vec<V3<S>>,
     frames: Vec<JointFrame>,
@@ -251,39 +245,61 @@ fn joint_states<S: Real>(data: &mut Data<S>, q: &[S]) {
     }
 }
 
-/// Joint transforms and world placements from the joint states.
-fn placements<S: Real>(data: &mut Data<S>) {
+/// The joint transform Rz(theta) Tz(d) Tx(a) Rx(alpha) of joint `j`.
+#[inline(always)]
+fn joint_transform<S: Real>(f: &JointFrame, s: &JointState<S>) -> (M3<S>, V3<S>) {
+    let JointState { st, ct, d } = *s;
+    let (o, z) = (S::one(), S::zero());
+    // Rx applied to each row of Rz.
+    let rz = [[ct, -st, z], [st, ct, z], [z, z, o]];
+    let rot = M3(rz.map(|row| f.twist.rot_tr(V3(row)).0));
+    (rot, V3([ct * f.a, st * f.a, d]))
+}
+
+/// World placement of frame(j) from its parent's (`wp`, `tp`), updated in place.
+#[inline(always)]
+fn place<S: Real>(f: &JointFrame, s: &JointState<S>, wp: &mut M3<S>, tp: &mut V3<S>) {
+    let JointState { st, ct, d } = *s;
+    // W_p Rz(theta) Rx(alpha) as two planar rotations of each row.
+    let mut w = *wp;
+    for row in &mut w.0 {
+        let [r0, r1, r2] = *row;
+        *row = f
+            .twist
+            .rot_tr(V3([ct * r0 + st * r1, ct * r1 - st * r0, r2]))
+            .0;
+    }
+    // t_p + W_p (a cos theta, a sin theta, d) = t_p + a (W_p Rz).col(0) + d W_p.col(2)
+    if f.a != 0.0 {
+        *tp += w.col(0).scale(c(f.a));
+    }
+    if f.has_d {
+        *tp += wp.col(2).scale(d);
+    }
+    *wp = w;
+}
+
+/// World placements from the joint states, and the joint transforms if `local`.
+fn placements<S: Real>(data: &mut Data<S>, local: bool) {
+    let (mut wp, mut tp) = (M3::identity(), V3::zero());
     for j in 0..data.n {
         let f = &data.frames[j];
-        let JointState { st, ct, d } = data.state[j];
-        let (sa, ca) = (f.sa, f.ca);
-        let z = S::zero();
-        let rot = M3([
-            [ct, -st * ca, st * sa],
-            [st, ct * ca, -ct * sa],
-            [z, c(sa), c(ca)],
-        ]);
-        let pos = V3([ct * f.a, st * f.a, d]);
-        data.rotation[j] = rot;
-        data.translation[j] = pos;
-        if f.parent == WORLD {
-            data.world_rotation[j] = rot;
-            data.world_translation[j] = pos;
-        } else {
-            // W_p Rz(theta) Rx(alpha) as two planar rotations of each row.
-            let wp = data.world_rotation[f.parent];
-            let mut w = wp;
-            for row in &mut w.0 {
-                let [r0, r1, r2] = *row;
-                let b0 = ct * r0 + st * r1;
-                let b1 = ct * r1 - st * r0;
-                *row = [b0, b1 * ca + r2 * sa, r2 * ca - b1 * sa];
-            }
-            // t_p + W_p (a cos theta, a sin theta, d) = t_p + a (W_p Rz).col(0) + d W_p.col(2)
-            let t = data.world_translation[f.parent] + w.col(0).scale(c(f.a)) + wp.col(2).scale(d);
-            data.world_rotation[j] = w;
-            data.world_translation[j] = t;
+        let s = &data.state[j];
+        if local {
+            (data.rotation[j], data.translation[j]) = joint_transform(f, s);
         }
+        if f.parent == WORLD {
+            (wp, tp) = joint_transform(f, s);
+        } else {
+            // The parent is mostly the previous joint: keep it in registers.
+            if f.parent + 1 != j {
+                wp = data.world_rotation[f.parent];
+                tp = data.world_translation[f.parent];
+            }
+            place(f, s, &mut wp, &mut tp);
+        }
+        data.world_rotation[j] = wp;
+        data.world_translation[j] = tp;
     }
 }
 
@@ -291,7 +307,7 @@ fn placements<S: Real>(data: &mut Data<S>) {
 pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
     debug_assert_eq!(model.dof(), data.n, "data of another model");
     joint_states(data, q);
-    placements(data);
+    placements(data, true);
 }
 
 /// World position of a point fixed on `link` (eq. 4). Needs [`forward_kinematics`].
@@ -397,7 +413,8 @@ pub fn com_heights<S: Real>(model: &Model, data: &Data<S>, heights: &mut [S]) {
 
 /// Inverse dynamics by recursive Newton-Euler, eq. (7): writes `data.tau` and returns it.
 /// Includes gravity, stiffness K (q - q^N) and the external forces. Leaves the world
-/// placements of [`forward_kinematics`] in `data` too (callers read points after it).
+/// placements of [`forward_kinematics`] in `data` too (callers read points after it),
+/// but not the joint transforms `rotation`, `translation`.
 pub fn inverse_dynamics<'a, S: Real>(
     model: &Model,
     data: &'a mut Data<S>,
@@ -406,8 +423,9 @@ pub fn inverse_dynamics<'a, S: Real>(
     qdd: &[S],
     external: &[ExternalForce],
 ) -> &'a [S] {
-    forward_kinematics(model, data, q);
-    rnea(model, data, q, qd, qdd, external);
+    debug_assert_eq!(model.dof(), data.n, "data of another model");
+    joint_states(data, q);
+    rnea::<S, true>(model, data, q, qd, qdd, external);
     &data.tau
 }
 
@@ -415,22 +433,50 @@ pub fn inverse_dynamics<'a, S: Real>(
 /// of the parent: Tz(d), Rz(theta), then Rx(alpha_p), Tx(a_p).
 #[inline(always)]
 fn force_to_parent<S: Real>(f: &JointFrame, s: &JointState<S>, (n, l): Spatial<S>) -> Spatial<S> {
-    let [nx, ny, nz] = n.0;
-    let [lx, ly, _] = l.0;
-    // (0, 0, d) x l
-    let n = V3([nx - s.d * ly, ny + s.d * lx, nz]).rot_z(s.ct, s.st);
-    let l = l.rot_z(s.ct, s.st);
-    let n = n.rot_x(f.pca, f.psa);
-    let l = l.rot_x(f.pca, f.psa);
-    // (a_p, 0, 0) x l
-    let [nx, ny, nz] = n.0;
-    let [_, ly, lz] = l.0;
-    (V3([nx, ny - lz * f.pa, nz + ly * f.pa]), l)
+    let mut n = n;
+    if f.has_d {
+        // += (0, 0, d) x l
+        n.0[0] -= s.d * l.0[1];
+        n.0[1] += s.d * l.0[0];
+    }
+    let mut n = f.parent_twist.rot(n.rot_z(s.ct, s.st));
+    let l = f.parent_twist.rot(l.rot_z(s.ct, s.st));
+    if f.pa != 0.0 {
+        // += (a_p, 0, 0) x l
+        n.0[1] -= l.0[2] * f.pa;
+        n.0[2] += l.0[1] * f.pa;
+    }
+    (n, l)
 }
 
-/// RNEA in joint frames from the joint states (and, for external forces, the world
-/// placements); writes `data.tau`.
-fn rnea<S: Real>(
+/// Moves a motion (angular, linear at the origin) from the parent's joint frame to
+/// joint frame j': Tx(a_p), Rx(alpha_p)^T, then Rz(theta)^T, Tz(d).
+#[inline(always)]
+fn motion_from_parent<S: Real>(
+    f: &JointFrame,
+    s: &JointState<S>,
+    (w, v): Spatial<S>,
+) -> Spatial<S> {
+    let mut v = v;
+    if f.pa != 0.0 {
+        // += w x (a_p, 0, 0)
+        v.0[1] += w.0[2] * f.pa;
+        v.0[2] -= w.0[1] * f.pa;
+    }
+    let w = f.parent_twist.rot_tr(w).rot_z_tr(s.ct, s.st);
+    let mut v = f.parent_twist.rot_tr(v).rot_z_tr(s.ct, s.st);
+    if f.has_d {
+        // += w x (0, 0, d)
+        v.0[0] += w.0[1] * s.d;
+        v.0[1] -= w.0[0] * s.d;
+    }
+    (w, v)
+}
+
+/// RNEA in joint frames from the joint states; writes `data.tau`. With `PLACE` it also
+/// computes the world placements, in the forward pass where they overlap with its
+/// dependency chain (without, external forces need them computed before).
+fn rnea<S: Real, const PLACE: bool>(
     model: &Model,
     data: &mut Data<S>,
     q: &[S],
@@ -440,35 +486,38 @@ fn rnea<S: Real>(
 ) {
     let n = data.n;
     let (q, qd, qdd) = (&q[..n], &qd[..n], &qdd[..n]);
-    let minus_g = -V3::<S>::from_f64(model.gravity);
+    let zero = (V3::zero(), V3::zero());
+    let base = (zero, (V3::zero(), -V3::<S>::from_f64(model.gravity)));
+    // Velocity and acceleration of the previous joint, the usual parent.
+    let (mut vel, mut acc) = base;
+    let (mut wp, mut tp) = (M3::identity(), V3::zero());
     for j in 0..n {
         let f = &data.frames[j];
         let s = &data.state[j];
-        let (mut w, mut v, mut aw, mut av) = if f.parent == WORLD {
-            (V3::zero(), V3::zero(), V3::zero(), minus_g)
+        if f.parent == WORLD {
+            (vel, acc) = base;
+            if PLACE {
+                (wp, tp) = joint_transform(f, s);
+            }
         } else {
-            let (w, v) = data.velocity[f.parent];
-            let (aw, av) = data.acceleration[f.parent];
-            // Parent joint frame -> parent frame: origin to (a_p, 0, 0), then Rx(alpha_p)^T.
-            let a = f.pa;
-            let v = v + V3([S::zero(), w.0[2] * a, -(w.0[1] * a)]);
-            let av = av + V3([S::zero(), aw.0[2] * a, -(aw.0[1] * a)]);
-            (
-                w.rot_x_tr(f.pca, f.psa),
-                v.rot_x_tr(f.pca, f.psa),
-                aw.rot_x_tr(f.pca, f.psa),
-                av.rot_x_tr(f.pca, f.psa),
-            )
-        };
-        // Parent frame -> j': Rz(theta)^T, then origin to (0, 0, d).
-        w = w.rot_z_tr(s.ct, s.st);
-        v = v.rot_z_tr(s.ct, s.st);
-        aw = aw.rot_z_tr(s.ct, s.st);
-        av = av.rot_z_tr(s.ct, s.st);
-        v.0[0] += w.0[1] * s.d;
-        v.0[1] -= w.0[0] * s.d;
-        av.0[0] += aw.0[1] * s.d;
-        av.0[1] -= aw.0[0] * s.d;
+            if f.parent + 1 != j {
+                vel = data.velocity[f.parent];
+                acc = data.acceleration[f.parent];
+                if PLACE {
+                    wp = data.world_rotation[f.parent];
+                    tp = data.world_translation[f.parent];
+                }
+            }
+            if PLACE {
+                place(f, s, &mut wp, &mut tp);
+            }
+        }
+        if PLACE {
+            data.world_rotation[j] = wp;
+            data.world_translation[j] = tp;
+        }
+        let (mut w, mut v) = motion_from_parent(f, s, vel);
+        let (mut aw, mut av) = motion_from_parent(f, s, acc);
         // Joint motion S qd along z and the velocity product v x S qd.
         let (qdj, qddj) = (qd[j], qdd[j]);
         if f.revolute {
@@ -479,10 +528,11 @@ fn rnea<S: Real>(
             v.0[2] += qdj;
             av += V3([w.0[1] * qdj, -(w.0[0] * qdj), qddj]);
         }
-        data.velocity[j] = (w, v);
-        data.acceleration[j] = (aw, av);
+        (vel, acc) = ((w, v), (aw, av));
+        data.velocity[j] = vel;
+        data.acceleration[j] = acc;
         data.force[j] = if f.massless {
-            (V3::zero(), V3::zero())
+            zero
         } else {
             // I a + v x* I v, with v x (m v + w x h) = v x (w x h).
             let i = &f.link;
@@ -501,16 +551,19 @@ fn rnea<S: Real>(
         let k = ext.link;
         let f = &data.frames[k];
         // World -> frame(k) -> k': Rx(alpha_k), origin (a_k, 0, 0).
-        let force = data.world_rotation[k]
-            .tr_mul_vec(&V3::from_f64(ext.force))
-            .rot_x(f.ca, f.sa);
-        let p = V3::<S>::from_f64(ext.point).rot_x(f.ca, f.sa) + V3::from_f64([f.a, 0.0, 0.0]);
+        let force = f
+            .twist
+            .rot(data.world_rotation[k].tr_mul_vec(&V3::from_f64(ext.force)));
+        let p = f.twist.rot(V3::<S>::from_f64(ext.point)) + V3::from_f64([f.a, 0.0, 0.0]);
         data.force[k].0 -= p.cross(&force);
         data.force[k].1 -= force;
     }
+    // The force from joint j + 1 when j is its parent, kept in registers.
+    let mut carry = zero;
     for (j, joint) in model.joints.iter().enumerate().rev() {
         let f = &data.frames[j];
-        let force = data.force[j];
+        let (fa, fl) = data.force[j];
+        let force = (fa + carry.0, fl + carry.1);
         let mut tau = if f.revolute {
             force.0 .0[2]
         } else {
@@ -520,19 +573,26 @@ fn rnea<S: Real>(
             tau += (q[j] - joint.q_natural) * joint.stiffness;
         }
         data.tau[j] = tau;
+        carry = zero;
         if f.parent != WORLD {
-            let (pn, pl) = force_to_parent(f, &data.state[j], force);
-            let parent = &mut data.force[f.parent];
-            parent.0 += pn;
-            parent.1 += pl;
+            let to_parent = force_to_parent(f, &data.state[j], force);
+            if f.parent + 1 == j {
+                carry = to_parent;
+            } else {
+                let parent = &mut data.force[f.parent];
+                parent.0 += to_parent.0;
+                parent.1 += to_parent.1;
+            }
         }
     }
 }
 
 /// Joint-space mass matrix M(q) by the composite rigid body algorithm; writes
-/// `data.mass_matrix` (row-major n x n). Computes the kinematics itself.
+/// `data.mass_matrix` (row-major n x n). Computes the joint transforms it needs itself;
+/// does not update the placements of [`forward_kinematics`].
 pub fn mass_matrix<'a, S: Real>(model: &Model, data: &'a mut Data<S>, q: &[S]) -> &'a [S] {
-    forward_kinematics(model, data, q);
+    debug_assert_eq!(model.dof(), data.n, "data of another model");
+    joint_states(data, q);
     crba(data);
     &data.mass_matrix
 }
@@ -548,21 +608,34 @@ fn crba<S: Real>(data: &mut Data<S>) {
             inertia: Sym3(l.inertia.0.map(c)),
         };
     }
+    let mut carry: Option<Inertia<S>> = None;
     for j in (0..n).rev() {
         let f = &data.frames[j];
+        let mut ic = data.composite[j];
+        if let Some(child) = carry.take() {
+            ic.add(&child);
+            data.composite[j] = ic;
+        }
         if f.parent == WORLD {
             continue;
         }
         let s = &data.state[j];
-        let mut ic = data.composite[j];
         // j' -> parent frame -> parent joint frame, as in `force_to_parent`.
         ic.inertia = ic.inertia.rot_z(s.ct, s.st);
         ic.first_moment = ic.first_moment.rot_z(s.ct, s.st);
-        ic.shift_z(s.d);
-        ic.inertia = ic.inertia.rot_x(f.pca, f.psa, f.pc2, f.ps2);
-        ic.first_moment = ic.first_moment.rot_x(f.pca, f.psa);
-        ic.shift_x(f.pa);
-        data.composite[f.parent].add(&ic);
+        if f.has_d {
+            ic.shift_z(s.d);
+        }
+        ic.inertia = f.parent_twist.congruence(ic.inertia);
+        ic.first_moment = f.parent_twist.rot(ic.first_moment);
+        if f.pa != 0.0 {
+            ic.shift_x(f.pa);
+        }
+        if f.parent + 1 == j {
+            carry = Some(ic);
+        } else {
+            data.composite[f.parent].add(&ic);
+        }
     }
     // Entries between joints on different branches stay zero.
     data.mass_matrix.iter_mut().for_each(|m| *m = S::zero());
@@ -617,6 +690,7 @@ pub fn kinetic_energy<S: Real>(model: &Model, data: &mut Data<S>, q: &[S], qd: &
 pub struct SingularMassMatrix(pub usize);
 
 /// Forward dynamics, eq. (9): qdd = M^-1 (tau - RNEA(q, qd, 0)); writes `data.qdd`.
+/// Does not update the placements of [`forward_kinematics`].
 pub fn forward_dynamics<'a, S: Real>(
     model: &Model,
     data: &'a mut Data<S>,
@@ -626,10 +700,14 @@ pub fn forward_dynamics<'a, S: Real>(
     external: &[ExternalForce],
 ) -> Result<&'a [S], SingularMassMatrix> {
     let n = model.dof();
-    // One kinematics pass for both the bias forces and the mass matrix.
-    forward_kinematics(model, data, q);
+    debug_assert_eq!(n, data.n, "data of another model");
+    // One set of joint transforms for both passes; placements only for external forces.
+    joint_states(data, q);
+    if !external.is_empty() {
+        placements(data, false);
+    }
     let zeros = std::mem::take(&mut data.zeros);
-    rnea(model, data, q, qd, &zeros, external);
+    rnea::<S, false>(model, data, q, qd, &zeros, external);
     data.zeros = zeros;
     for i in 0..n {
         data.qdd[i] = tau[i] - data.tau[i];
