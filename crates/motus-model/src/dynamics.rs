@@ -724,35 +724,40 @@ pub fn cholesky_solve<S: Real>(
     n: usize,
     b: &mut [S],
 ) -> Result<(), SingularMassMatrix> {
+    let (a, b) = (&mut a[..n * n], &mut b[..n]);
+    // Row slices instead of indexing: no bounds checks in the inner products.
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+        let (row_j, below) = a[j * n..].split_at_mut(n);
+        let mut d = row_j[j];
+        for &v in &row_j[..j] {
+            d -= v * v;
         }
         if d.re() <= 0.0 || !d.re().is_finite() {
             return Err(SingularMassMatrix(j));
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        row_j[j] = d;
+        let lj = &row_j[..j];
+        for row_i in below.chunks_exact_mut(n) {
+            let (li, rest) = row_i.split_at_mut(j);
+            let mut s = rest[0];
+            for (&x, &y) in li.iter().zip(lj) {
+                s -= x * y;
             }
-            a[i * n + j] = s / d;
+            rest[0] = s / d;
         }
     }
-    for i in 0..n {
+    for (i, row) in a.chunks_exact(n).enumerate() {
         let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
+        for (&l, &x) in row[..i].iter().zip(&b[..i]) {
+            s -= l * x;
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s / row[i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
+        for (row, &x) in a[(i + 1) * n..].chunks_exact(n).zip(&b[i + 1..]) {
+            s -= row[i] * x;
         }
         b[i] = s / a[i * n + i];
     }
