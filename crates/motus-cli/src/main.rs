@@ -95,6 +95,10 @@ enum Command {
         intervals: Option<usize>,
         #[arg(long)]
         control_points: Option<usize>,
+        /// Wall-clock limit of each pair's solve, s (a pair that hits it is reported
+        /// with status max_time).
+        #[arg(long)]
+        time_limit: Option<f64>,
         /// CSV file for the table.
         #[arg(long, default_value = "out/compare.csv")]
         csv: PathBuf,
@@ -229,8 +233,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             task,
             intervals,
             control_points,
+            time_limit,
             csv,
-        } => compare_command(&task, intervals, control_points, &csv),
+        } => compare_command(&task, intervals, control_points, time_limit, &csv),
         Command::Check { task, method } => check_command(&task, &method),
         Command::InverseDynamics {
             model,
@@ -720,11 +725,13 @@ fn compare_command(
     task: &Path,
     intervals: Option<usize>,
     control_points: Option<usize>,
+    time_limit: Option<f64>,
     csv: &Path,
 ) -> Result<(), Failure> {
     let args = MethodArgs {
         intervals,
         control_points,
+        time_limit,
         ..MethodArgs::default()
     };
     let base = load_problem(task, &args)?;

@@ -370,7 +370,9 @@ fn the_same_task_and_options_give_identical_results() {
             "--intervals",
             "10",
         ],
-        &["--formulation", "sve", "--intervals", "10"],
+        // SVE (L-BFGS) on case 2 at N = 10 is fragile: 78 iterations to success, or
+        // locally infeasible after rounding-level changes of the dynamics. N = 20 is not.
+        &["--formulation", "sve", "--intervals", "20"],
         &[
             "--discretization",
             "bspline",
