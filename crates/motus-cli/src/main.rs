@@ -749,17 +749,31 @@ fn compare_command(
         p
     };
     // Every pair must be buildable (and the table writable) before any is solved, so
-    // that bad input is reported at once rather than after minutes of solving.
+    // that bad input is reported at once rather than after minutes of solving. A pair
+    // that cannot express the task (e.g. sve with velocity limits) is left out, and said.
+    let mut skipped = Vec::new();
+    let mut runnable = Vec::new();
     for &(f, d) in &pairs {
-        Transcription::new(problem_of(f, d)).map_err(|e| {
-            let pair = MethodArgs {
-                formulation: Some(f.as_str().to_string()),
-                discretization: Some(d.as_str().to_string()),
-                ..args.clone()
-            };
-            method_error(task, &pair, e)
-        })?;
+        match Transcription::new(problem_of(f, d)) {
+            Ok(_) => runnable.push((f, d)),
+            Err(TranscriptionError::Unsupported(why)) => skipped.push((f, d, why)),
+            Err(e) => {
+                let pair = MethodArgs {
+                    formulation: Some(f.as_str().to_string()),
+                    discretization: Some(d.as_str().to_string()),
+                    ..args.clone()
+                };
+                return Err(method_error(task, &pair, e).into());
+            }
+        }
     }
+    let pair_name = |f: Formulation, d: DiscretizationKind| {
+        if f == Formulation::StateElimination {
+            format!("{} grid", f.as_str())
+        } else {
+            format!("{} {}", f.as_str(), d.as_str())
+        }
+    };
     if csv.is_dir() {
         return Err(anyhow!("--csv {}: is a directory, not a file", csv.display()).into());
     }
@@ -768,19 +782,14 @@ fn compare_command(
     }
     let mut rows = Vec::new();
     let mut failed = false;
-    for (f, d) in pairs {
+    for (f, d, why) in &skipped {
+        errln!("skipping {}: {why}", pair_name(*f, *d));
+    }
+    for (f, d) in runnable {
         let p = problem_of(f, d);
         let model = p.model.clone();
         let free = p.free_time();
-        errln!(
-            "solving {} {} ...",
-            f.as_str(),
-            if f == Formulation::StateElimination {
-                "grid"
-            } else {
-                d.as_str()
-            }
-        );
+        errln!("solving {} ...", pair_name(f, d));
         let (o, nlp) =
             solve(p, None, None, &mut |_| {}).map_err(|e| method_error(task, &args, e))?;
         failed |= !o.solution.status.is_success();
@@ -791,6 +800,9 @@ fn compare_command(
         ));
     }
     outln!("{}", motus_report::table::comparison_markdown(&rows))?;
+    for (f, d, why) in &skipped {
+        outln!("\nNot run: {} ({why}).", pair_name(*f, *d))?;
+    }
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }

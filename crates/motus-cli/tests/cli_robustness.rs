@@ -498,3 +498,35 @@ fn compare_rejects_a_bad_method_before_solving_anything() {
     assert!(!e.contains("solving"), "{e}");
     assert!(!csv.exists());
 }
+
+#[test]
+fn compare_leaves_out_the_pairs_that_cannot_express_the_task_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("accel.toml");
+    // Case 1 with an acceleration limit: state variable elimination has no such rows.
+    let text = std::fs::read_to_string(repo("examples/arm/case1.toml")).unwrap();
+    let text = text.replacen(
+        "[method]",
+        "[constraints]\nacceleration_limit = 400.0\n\n[method]",
+        1,
+    );
+    assert!(text.contains("acceleration_limit"));
+    std::fs::write(&task, text).unwrap();
+    let csv = dir.path().join("table.csv");
+    let o = run(&[
+        "compare",
+        task.to_str().unwrap(),
+        "--intervals",
+        "10",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let (out, e) = (String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert_no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(e.contains("skipping sve grid"), "{e}");
+    assert!(out.contains("Not run: sve grid"), "{out}");
+    let table = std::fs::read_to_string(&csv).unwrap();
+    // Header plus the eight dc/di pairs.
+    assert_eq!(table.lines().count(), 9, "{table}");
+}
