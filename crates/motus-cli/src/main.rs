@@ -15,7 +15,7 @@ use motus_ocp::task::{Formulation, HessianChoice, Problem};
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
-use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolverOptions};
+use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolveStatus, SolverOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -672,6 +672,25 @@ fn solve_command(
             status.as_str()
         );
         errln!("hint: {}", status.hint());
+        let n = nlp.problem.method.intervals;
+        let from_guess = matches!(
+            status,
+            SolveStatus::LocallyInfeasible | SolveStatus::Failed | SolveStatus::MaxIterations
+        );
+        if from_guess
+            && outcome.stages.is_empty()
+            && n >= 40
+            && nlp.problem.method.formulation != Formulation::StateElimination
+        {
+            // Measured on case 2 with dc at N = 100 to 1000: failing from the guess,
+            // solved through halvings from about N / 8.
+            errln!(
+                "hint: on fine meshes a coarse-to-fine continuation often converges where the direct solve does not: --continuation {},{},{}",
+                n / 8,
+                n / 4,
+                n / 2
+            );
+        }
         Err(Failure::Solve)
     }
 }

@@ -530,3 +530,26 @@ fn compare_leaves_out_the_pairs_that_cannot_express_the_task_and_says_so() {
     // Header plus the eight dc/di pairs.
     assert_eq!(table.lines().count(), 9, "{table}");
 }
+
+#[test]
+fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let flags = ["--formulation", "dc", "--intervals", "200"];
+    let o = solve(
+        "examples/arm/case2.toml",
+        &dir.path().join("direct"),
+        &flags,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    let hint = "--continuation 25,50,100";
+    assert!(e.contains(hint), "{e}");
+    let mut staged = flags.to_vec();
+    staged.extend(hint.split(' '));
+    let o = solve(
+        "examples/arm/case2.toml",
+        &dir.path().join("staged"),
+        &staged,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
