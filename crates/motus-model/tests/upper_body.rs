@@ -371,15 +371,20 @@ fn shoulder_and_elbow_flexion_move_the_hand_forward() {
             "{side} elbow flexion: {h0:?} -> {h2:?}"
         );
         // Shoulder flexion to 90 deg points the straight arm forward at shoulder height.
+        let elbow = format!("{side}_elbow_flexion");
         let h3 = point(
             &m,
             &with(
                 &m,
                 &qn,
-                &[(
-                    &format!("{side}_shoulder_flexion"),
-                    std::f64::consts::FRAC_PI_2,
-                )],
+                &[
+                    (
+                        &format!("{side}_shoulder_flexion"),
+                        std::f64::consts::FRAC_PI_2,
+                    ),
+                    // Straighten the elbow (q^N flexes it 15 deg); `with` adds.
+                    (&elbow, -qn[idx(&m, &elbow)]),
+                ],
             ),
             &hand,
         );

@@ -31,8 +31,9 @@ fn solve(p: &Problem) -> Outcome {
     o
 }
 
-/// The end-effector targets are reached and the motion ends at rest.
-fn assert_targets_reached_at_rest(p: &Problem, o: &Outcome) {
+/// The end-effector targets are reached and the motion ends at rest (to `tolerance`,
+/// m and rad/s).
+fn assert_targets_reached_at_rest(p: &Problem, o: &Outcome, tolerance: f64) {
     let model = &p.model;
     let tr = &o.trajectory;
     let mut data = motus_model::Data::<f64>::new(model);
@@ -42,14 +43,14 @@ fn assert_targets_reached_at_rest(p: &Problem, o: &Outcome) {
         let x = point_position(&data, pt.link, &pt.position).0;
         for a in 0..3 {
             assert!(
-                (x[a] - target[a]).abs() < 1e-6,
+                (x[a] - target[a]).abs() < tolerance,
                 "{} at {x:?}, target {target:?}",
                 pt.name
             );
         }
     }
     assert!(
-        tr.qd.last().unwrap().iter().all(|v| v.abs() < 1e-6),
+        tr.qd.last().unwrap().iter().all(|v| v.abs() < tolerance),
         "the motion ends at rest"
     );
 }
@@ -109,7 +110,7 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
         "the model's self-collision pairs are enforced"
     );
     let o = solve(&reach);
-    assert_targets_reached_at_rest(&reach, &o);
+    assert_targets_reached_at_rest(&reach, &o, 1e-6);
     assert_limits_hold(&reach.model, &o, 1e-3);
 
     let around = example("reach-around-obstacle");
@@ -122,7 +123,7 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
         "free reach clearance {free_clearance} m"
     );
     let oa = solve(&around);
-    assert_targets_reached_at_rest(&around, &oa);
+    assert_targets_reached_at_rest(&around, &oa, 1e-6);
     assert_limits_hold(&around.model, &oa, 1e-3);
     // First without the ball, then with it.
     assert_eq!(oa.stages.len(), 2);
@@ -141,8 +142,10 @@ fn minimum_time_reach_is_limited_by_the_model() {
         panic!("free final time");
     };
     let o = solve(&p);
-    assert_targets_reached_at_rest(&p, &o);
-    // A 0.12 s motion on 20 intervals: up to 2 mrad past a limit between points.
+    // The solver stops on its scaled problem, here with rows up to 2e-5 off
+    // (velocities of about 10 rad/s).
+    assert_targets_reached_at_rest(&p, &o, 1e-4);
+    // A 0.11 s motion on 20 intervals: up to 2 mrad past a limit between points.
     assert_limits_hold(&p.model, &o, 5e-3);
     // Strictly inside the time bounds, faster than the 1 s reach: some torque or
     // velocity limit is what stops it.
@@ -168,7 +171,7 @@ fn lift_and_place_carries_the_box_to_the_shelf() {
     assert_eq!(p.loads.len(), 2);
     assert!(p.loads.iter().all(|l| l.force[2] < 0.0));
     let o = solve(&p);
-    assert_targets_reached_at_rest(&p, &o);
+    assert_targets_reached_at_rest(&p, &o, 1e-6);
     assert_limits_hold(&p.model, &o, 1e-3);
     // Holding the box still at the start costs more torque than holding the arms.
     let mut no_load = p.clone();
