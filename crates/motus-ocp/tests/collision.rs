@@ -623,9 +623,9 @@ fn natural_posture_clears_itself_and_the_box_and_a_folded_arm_does_not() {
     ) && *d < 0.0));
 }
 
-#[test]
-fn block_derivatives_match_central_differences() {
-    let obstacles = [
+/// The front box, a sphere and a capsule around the upper body.
+fn one_of_each_obstacle() -> [Obstacle; 3] {
+    [
         FRONT_BOX,
         Obstacle::Sphere {
             center: [0.35, 0.35, 0.3],
@@ -636,7 +636,12 @@ fn block_derivatives_match_central_differences() {
             b: [0.4, 0.6, 0.0],
             radius: 0.03,
         },
-    ];
+    ]
+}
+
+#[test]
+fn block_derivatives_match_central_differences() {
+    let obstacles = one_of_each_obstacle();
     let mut rng = Rng(2024);
     // Negative clearances seen: [others, with the box].
     let mut contacts = [0; 2];
@@ -732,18 +737,7 @@ fn block_derivatives_match_central_differences() {
 
 #[test]
 fn closed_form_block_derivatives_equal_the_generic_ad() {
-    let obstacles = [
-        FRONT_BOX,
-        Obstacle::Sphere {
-            center: [0.35, 0.35, 0.3],
-            radius: 0.08,
-        },
-        Obstacle::Capsule {
-            a: [0.3, -0.6, -0.1],
-            b: [0.4, 0.6, 0.0],
-            radius: 0.03,
-        },
-    ];
+    let obstacles = one_of_each_obstacle();
     let block = upper_body_block(&obstacles, false);
     let model = block.problem.model.clone();
     let (n, no) = (model.dof(), block.outputs());
