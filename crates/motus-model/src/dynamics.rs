@@ -7,9 +7,11 @@
 //! ```
 //!
 //! * inverse dynamics: recursive Newton-Euler (Luh, Walker & Paul 1980; Featherstone,
-//!   *Rigid Body Dynamics Algorithms*, 2008, table 5.1) in link-local frames, gravity
-//!   entered as a base acceleration of -g;
-//! * mass matrix: composite rigid body algorithm (Featherstone 2008, table 6.2);
+//!   *Rigid Body Dynamics Algorithms*, 2008, table 5.1) in joint frames (see
+//!   `JointFrame`: the joint axis is z, so every DH step is two planar rotations and two
+//!   shifts), gravity entered as a base acceleration of -g;
+//! * mass matrix: composite rigid body algorithm (Featherstone 2008, table 6.2), in the
+//!   same frames;
 //! * forward dynamics (eq. 9): qdd = M^-1 (tau - RNEA(q, qd, 0)) by Cholesky.
 //!
 //! Every algorithm has the shape `algorithm(&model, &mut data, ...)`, writes into the
