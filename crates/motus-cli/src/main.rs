@@ -641,6 +641,11 @@ fn solve_command(
         })?;
     let result = result_file(task, &model, &nlp, &outcome);
     let status = outcome.solution.status;
+    if let Some(why) = &outcome.guess_fallback {
+        errln!(
+            "note: the solve started from the linear guess, not the inverse-kinematics one: {why}"
+        );
+    }
     // The summary comes first, so that it is not lost if the files cannot be written.
     errln!(
         "{}: T = {:.6} s, objective = {:.9e}, {} iterations, {:.3} s, max constraint violation {:.2e}",

@@ -40,7 +40,7 @@ pub enum GuessError {
     #[error("the task has no final end-effector targets to solve the posture for")]
     NoTargets,
     #[error(
-        "`method.guess = \"ik\"`: no posture reaches the final targets (IK solver \
+        "the inverse-kinematics guess found no posture that reaches the final targets (IK solver \
          status `{status}`; its last iterate is {miss:.3e} m from a target, largest \
          constraint violation {violation:.2e}); check that the targets are reachable within the joint limits \
          and clear of obstacles, or set `guess = \"linear\"` in [method]"
@@ -117,6 +117,8 @@ pub struct Profile {
     pub end: Vec<f64>,
     /// Minimum-jerk blend (else linear).
     pub rest_to_rest: bool,
+    /// Why `guess = "auto"` fell back to the linear guess (the IK error), if it did.
+    pub fallback: Option<GuessError>,
 }
 
 impl Profile {
@@ -146,6 +148,7 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
         start: p.q0.clone(),
         end,
         rest_to_rest: false,
+        fallback: None,
     };
     if let Some(qf) = &p.q_final {
         return Ok(linear(qf.clone()));
@@ -157,7 +160,12 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
         Ok(q) => q,
         Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.
-        Err(_) => return Ok(linear(p.q0.clone())),
+        Err(e) => {
+            return Ok(Profile {
+                fallback: Some(e),
+                ..linear(p.q0.clone())
+            })
+        }
     };
     let at_rest = |v: &[f64]| v.iter().all(|x| *x == 0.0);
     let rest_to_rest = at_rest(&p.qd0) && p.qd_final.as_deref().is_none_or(at_rest);
@@ -165,6 +173,7 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
         start: p.q0.clone(),
         end,
         rest_to_rest,
+        fallback: None,
     })
 }
 

@@ -42,6 +42,9 @@ pub struct Outcome {
     pub exact_hessian: bool,
     /// Every stage of a continuation, the final one last (empty for a single solve).
     pub stages: Vec<Stage>,
+    /// Why the default guess of the first solve is not the IK one `guess = "auto"`
+    /// asked for, if so.
+    pub guess_fallback: Option<crate::guess::GuessError>,
 }
 
 /// One stage of a continuation.
@@ -101,6 +104,7 @@ pub fn solve_task(
     let mut stages = Vec::new();
     let mut previous: Option<Samples> = start.cloned();
     let last = meshes.len() - 1;
+    let mut first_fallback = None;
     for (k, &(intervals, obstacles)) in meshes.iter().enumerate() {
         let p = stage_problem(&problem, intervals, obstacles, previous.is_some());
         let mut nlp = Transcription::new(p)?;
@@ -114,6 +118,9 @@ pub fn solve_task(
             opts.max_seconds = Some((limit - started.elapsed().as_secs_f64()).max(1e-3));
         }
         let (outcome, nlp) = solve_transcription(nlp, solver, &opts, observer);
+        if k == 0 {
+            first_fallback = outcome.guess_fallback.clone();
+        }
         stages.push(Stage {
             intervals,
             obstacles,
@@ -129,6 +136,7 @@ pub fn solve_task(
             && outcome.trajectory.time.len() >= 2;
         if k == last || stopped || !usable {
             let mut outcome = outcome;
+            outcome.guess_fallback = first_fallback;
             if meshes.len() > 1 {
                 outcome.stages = stages;
             }
@@ -212,6 +220,7 @@ pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
         jacobian_nonzeros: dims.jacobian_nonzeros,
         exact_hessian: nlp.has_exact_hessian(),
         stages: Vec::new(),
+        guess_fallback: nlp.guess_fallback().cloned(),
     }
 }
 

@@ -128,6 +128,8 @@ pub struct Transcription {
     g_lower: Vec<f64>,
     g_upper: Vec<f64>,
     x0: Vec<f64>,
+    /// Why the default guess is not the IK one `guess = "auto"` asked for, if so.
+    guess_fallback: Option<crate::guess::GuessError>,
     blocks: Vec<Block>,
     linear: Vec<LinearRow>,
     /// Linear objective terms (global var, coefficient): the time term.
@@ -243,6 +245,7 @@ impl Transcription {
         let discretization;
         let layout;
         let mut x0;
+        let guess_fallback;
 
         if formulation == Formulation::StateElimination {
             if p.acceleration_bound.is_some()
@@ -316,6 +319,7 @@ impl Transcription {
             }
             // Torques of the inverse dynamics of the default guess.
             let guess = guess_profile(p)?;
+            guess_fallback = guess.fallback.clone();
             let mut data = motus_model::Data::<f64>::new(&p.model);
             let (mut q, mut dq) = (vec![0.0; n], vec![0.0; n]);
             for i in 0..=nint {
@@ -587,6 +591,7 @@ impl Transcription {
                 x0[tv] = fixed_t;
             }
             let guess = guess_profile(p)?;
+            guess_fallback = guess.fallback.clone();
             let xs = d.fit(&|s, q: &mut [f64], dq: &mut [f64]| guess.eval(s, q, dq));
             x0[state_offset..state_offset + d.state_variables].copy_from_slice(&xs);
             if formulation == Formulation::DirectCollocation {
@@ -632,6 +637,7 @@ impl Transcription {
             g_lower: b.g_lower,
             g_upper: b.g_upper,
             x0,
+            guess_fallback,
             blocks,
             linear: b.linear,
             objective_linear,
@@ -989,6 +995,12 @@ impl Transcription {
         for (i, v) in x.iter().enumerate().take(self.n_vars) {
             self.x0[i] = v.clamp(self.x_lower[i], self.x_upper[i]);
         }
+    }
+
+    /// When `guess = "auto"` could not use the inverse-kinematics posture: why (the
+    /// default guess is then the linear one).
+    pub fn guess_fallback(&self) -> Option<&crate::guess::GuessError> {
+        self.guess_fallback.as_ref()
     }
 
     pub fn initial_guess(&self) -> &[f64] {
