@@ -10,6 +10,8 @@
 //! `method.continuation`'s coarser meshes in turn, then on `method.intervals`, each
 //! stage starting from the previous stage's trajectory ([`crate::guess::warm_start`]),
 //! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9).
+//! With obstacles (and `method.obstacle_continuation`), a first stage on the first mesh
+//! leaves them out: its optimum is a far better start than a guess through an obstacle.
 
 use crate::collision::CollisionCheck;
 use crate::task::{Formulation, Problem};
