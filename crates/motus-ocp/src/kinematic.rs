@@ -62,7 +62,7 @@ impl KinematicWork {
     }
 }
 
-/// The link and link-frame position of shape point `k` (capsules have two).
+/// The core points of a shape in its link's frame: a sphere's centre, a capsule's ends.
 fn shape_points(shape: &Shape) -> ([f64; 3], Option<[f64; 3]>) {
     match shape {
         Shape::Sphere { center, .. } => (*center, None),
@@ -172,8 +172,9 @@ fn packed(i: usize, j: usize) -> usize {
 }
 
 impl CollisionBlock {
-    /// Forward kinematics at q, then each check's points, their Jacobians (into
-    /// `kw.jac`) and coordinates (into `kw.coords`); returns the points.
+    /// The points of one check (into `points`), their world coordinates (into
+    /// `kw.coords`) and Jacobians (into `kw.jac`); returns how many. Needs forward
+    /// kinematics in `kw.data`.
     fn prepare(
         &self,
         check: &CollisionCheck,
