@@ -22,7 +22,7 @@ use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D
 use crate::blocks::TargetBlock;
 use crate::collision::{shape_distance, CollisionBlock, CollisionCheck, WorldShape};
 use motus_model::derivatives::point_weighted_hessian_add;
-use motus_model::dynamics::{forward_kinematics, point_jacobian};
+use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
 use motus_model::spatial::{Real, V3};
 use motus_model::{Data, Model, Shape};
 
@@ -186,7 +186,7 @@ impl CollisionBlock {
         let count = check_points(model, check, points);
         kw.coords.clear();
         for (k, (link, p)) in points[..count].iter().enumerate() {
-            let x = motus_model::dynamics::point_position(&kw.data, *link, p);
+            let x = point_position(&kw.data, *link, p);
             kw.coords.extend_from_slice(&x.0);
             point_jacobian(
                 model,
@@ -333,7 +333,7 @@ impl TargetBlock {
         forward_kinematics(model, &mut kw.data, q);
         for (k, (point, target)) in self.problem.final_points.iter().enumerate() {
             let pt = &model.points[*point];
-            let x = motus_model::dynamics::point_position(&kw.data, pt.link, &pt.position);
+            let x = point_position(&kw.data, pt.link, &pt.position);
             for a in 0..3 {
                 values[3 * k + a] = x.0[a] - target[a];
             }
