@@ -69,6 +69,27 @@ impl PointBlock {
                     .any(|(_, t)| matches!(t, Term::Effort { .. })))
     }
 
+    /// The state w = (q, q', q'', T, tau variables) at this point (T and tau where the
+    /// block has them) as linear forms over the block's local variables, with the
+    /// positions of T and of the first tau in w. The structured derivatives and the
+    /// premap of generic point blocks both work over w.
+    pub fn state_forms(&self) -> (Vec<LocalForm>, Option<usize>, Option<usize>) {
+        let mut forms: Vec<LocalForm> = Vec::new();
+        forms.extend(self.q.iter().cloned());
+        forms.extend(self.dq.iter().cloned());
+        forms.extend(self.ddq.iter().cloned());
+        let time = self.time.map(|t| {
+            forms.push(vec![(t, 1.0)]);
+            forms.len() - 1
+        });
+        let tau = self.outputs.defects.as_ref().map(|vars| {
+            let start = forms.len();
+            forms.extend(vars.iter().map(|&v| vec![(v, 1.0)]));
+            start
+        });
+        (forms, time, tau)
+    }
+
     pub fn output_count(&self) -> usize {
         let n = self.problem.model.dof();
         n * usize::from(self.outputs.torques)

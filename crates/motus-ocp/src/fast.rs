@@ -146,19 +146,7 @@ impl FastPlan {
                 }
             }
         }
-        let mut forms: Vec<Vec<(usize, f64)>> = Vec::new();
-        forms.extend(block.q.iter().cloned());
-        forms.extend(block.dq.iter().cloned());
-        forms.extend(block.ddq.iter().cloned());
-        let time = block.time.map(|t| {
-            forms.push(vec![(t, 1.0)]);
-            3 * n
-        });
-        let tau = block.outputs.defects.as_ref().map(|vars| {
-            let start = forms.len();
-            forms.extend(vars.iter().map(|&v| vec![(v, 1.0)]));
-            start
-        });
+        let (forms, time, tau) = block.state_forms();
         Some(Self {
             n,
             width: forms.len(),

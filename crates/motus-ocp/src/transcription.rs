@@ -1030,36 +1030,23 @@ fn kinematic_inputs(q: &[LinearForm], state_offset: usize) -> (Vec<usize>, Vec<L
     (vars, forms)
 }
 
-/// A point block rewritten over w = (T, q, q', q'', tau variables) (T and tau where the
-/// block has them), with the forms of w over the block's variables as its premap: the
-/// generic AD then runs over at most 4n + 1 inputs, however many variables the
-/// discretization couples (Chebyshev couples all nodes, 2N + 2 per joint).
+/// A point block rewritten over its state w ([`PointBlock::state_forms`]), with the
+/// forms of w over the block's variables as its premap: the generic AD then runs over
+/// at most 4n + 1 inputs, however many variables the discretization couples
+/// (Chebyshev couples all nodes, 2N + 2 per joint).
 fn state_premapped(block: PointBlock) -> (PointBlock, Vec<LocalForm>) {
     let n = block.q.len();
-    let mut forms: Vec<LocalForm> = Vec::new();
-    if let Some(t) = block.time {
-        forms.push(vec![(t, 1.0)]);
-    }
-    let base = forms.len();
-    forms.extend(block.q.iter().cloned());
-    forms.extend(block.dq.iter().cloned());
-    forms.extend(block.ddq.iter().cloned());
-    let defects = block.outputs.defects.as_ref().map(|vars| {
-        let start = forms.len();
-        forms.extend(vars.iter().map(|&v| vec![(v, 1.0)]));
-        (start..start + n).collect()
-    });
-    let identity = |offset: usize| -> Vec<LocalForm> {
-        (0..n).map(|j| vec![(base + offset + j, 1.0)]).collect()
-    };
+    let (forms, time, tau) = block.state_forms();
+    let identity =
+        |offset: usize| -> Vec<LocalForm> { (0..n).map(|j| vec![(offset + j, 1.0)]).collect() };
     let premapped = PointBlock {
-        time: block.time.map(|_| 0),
+        time,
         q: identity(0),
         dq: identity(n),
         ddq: identity(2 * n),
         inputs: forms.len(),
         outputs: PointOutputs {
-            defects,
+            defects: tau.map(|start| (start..start + n).collect()),
             ..block.outputs
         },
         ..block
