@@ -461,50 +461,32 @@ impl Transcription {
             // Collision clearances at every evaluation point.
             if !p.collisions.is_empty() {
                 for pf in &d.points {
-                    let (vars, q) = kinematic_inputs(&pf.q, state_offset);
                     let rows = p
                         .collisions
                         .iter()
                         .map(|_| b.row(p.collision_margin, f64::INFINITY))
                         .collect();
-                    blocks.push(Block {
-                        f: BlockFn::Collision(CollisionBlock {
-                            problem: Arc::clone(&problem),
-                            q: identity_forms(n),
-                            inputs: n,
-                            pairs: p.collisions.clone(),
-                        }),
-                        premap: Some(q),
-                        vars,
-                        rows,
-                        has_objective: false,
-                        fast: None,
-                        jac_pos: vec![],
-                        hess_pos: vec![],
+                    let f = BlockFn::Collision(CollisionBlock {
+                        problem: Arc::clone(&problem),
+                        q: identity_forms(n),
+                        inputs: n,
+                        pairs: p.collisions.clone(),
                     });
+                    blocks.push(kinematic_block(f, &pf.q, state_offset, rows));
                 }
             }
 
             // Final end-effector targets.
             if !p.final_points.is_empty() {
-                let (vars, q) = kinematic_inputs(&d.end.q, state_offset);
                 let rows = (0..3 * p.final_points.len())
                     .map(|_| b.row(0.0, 0.0))
                     .collect();
-                blocks.push(Block {
-                    f: BlockFn::Target(TargetBlock {
-                        problem: Arc::clone(&problem),
-                        q: identity_forms(n),
-                        inputs: n,
-                    }),
-                    premap: Some(q),
-                    vars,
-                    rows,
-                    has_objective: false,
-                    fast: None,
-                    jac_pos: vec![],
-                    hess_pos: vec![],
+                let f = BlockFn::Target(TargetBlock {
+                    problem: Arc::clone(&problem),
+                    q: identity_forms(n),
+                    inputs: n,
                 });
+                blocks.push(kinematic_block(f, &d.end.q, state_offset, rows));
             }
 
             // Boundary conditions: q(0) = q0, q'(0) = T qd0, and the given final ones.
@@ -1052,6 +1034,22 @@ fn state_premapped(block: PointBlock) -> (PointBlock, Vec<LocalForm>) {
         ..block
     };
     (premapped, forms)
+}
+
+/// A block that depends on x only through the joint positions `q` (forms over the
+/// state variables): it is evaluated over the n joint values, its premap.
+fn kinematic_block(f: BlockFn, q: &[LinearForm], state_offset: usize, rows: Vec<usize>) -> Block {
+    let (vars, premap) = kinematic_inputs(q, state_offset);
+    Block {
+        f,
+        vars,
+        rows,
+        has_objective: false,
+        premap: Some(premap),
+        fast: None,
+        jac_pos: vec![],
+        hess_pos: vec![],
+    }
 }
 
 fn identity_forms(n: usize) -> Vec<LocalForm> {
