@@ -11,7 +11,7 @@ use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
 use motus_ocp::guess::GuessError;
-use motus_ocp::task::{Formulation, HessianChoice, Problem};
+use motus_ocp::task::{Formulation, GuessChoice, HessianChoice, Problem};
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
@@ -778,7 +778,12 @@ fn compare_command(
     let mut skipped = Vec::new();
     let mut runnable = Vec::new();
     for &(f, d) in &pairs {
-        match Transcription::new(problem_of(f, d)) {
+        // `auto` never fails on its IK (it falls back), so the check skips that solve.
+        let mut checked = problem_of(f, d);
+        if checked.method.guess == GuessChoice::Auto {
+            checked.method.guess = GuessChoice::Linear;
+        }
+        match Transcription::new(checked) {
             Ok(_) => runnable.push((f, d)),
             Err(TranscriptionError::Unsupported(why)) => skipped.push((f, d, why)),
             Err(e) => {
