@@ -11,11 +11,13 @@ use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
 use motus_ocp::guess::GuessError;
-use motus_ocp::task::{Formulation, GuessChoice, HessianChoice, Problem};
+use motus_ocp::task::{Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem};
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
-use motus_solve::{HessianMode, IterationInfo, PounceSolver, SolveStatus, SolverOptions};
+use motus_solve::{
+    HessianMode, IterationInfo, LinearSolver, PounceSolver, SolveStatus, SolverOptions,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -166,6 +168,9 @@ struct MethodArgs {
     time_limit: Option<f64>,
     #[arg(long, value_parser = ["auto", "exact", "lbfgs"])]
     hessian: Option<String>,
+    /// KKT factor: `auto` (condensed dense where it pays) or `sparse`.
+    #[arg(long, value_parser = ["auto", "sparse"])]
+    linear_solver: Option<String>,
     #[arg(long)]
     tolerance: Option<f64>,
     /// Coarser interval counts solved first, e.g. `10,20` (`none`: no continuation).
@@ -322,6 +327,7 @@ impl MethodArgs {
         add("max-iterations", self.max_iterations.map(|n| n.to_string()));
         add("time-limit", self.time_limit.map(|t| t.to_string()));
         add("hessian", self.hessian.clone());
+        add("linear-solver", self.linear_solver.clone());
         add("tolerance", self.tolerance.map(|t| t.to_string()));
         add("continuation", self.continuation.clone());
         v
@@ -401,6 +407,12 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
             _ => HessianChoice::Auto,
         };
     }
+    if let Some(l) = &m.linear_solver {
+        p.method.linear_solver = match l.as_str() {
+            "sparse" => LinearSolverChoice::Sparse,
+            _ => LinearSolverChoice::Auto,
+        };
+    }
     Ok(p)
 }
 
@@ -430,6 +442,10 @@ fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
             HessianMode::Lbfgs
         } else {
             HessianMode::Exact
+        },
+        linear_solver: match p.method.linear_solver {
+            LinearSolverChoice::Auto => LinearSolver::Auto,
+            LinearSolverChoice::Sparse => LinearSolver::Sparse,
         },
         stop,
         ..SolverOptions::default()

@@ -516,8 +516,10 @@ fn compare_leaves_out_the_pairs_that_cannot_express_the_task_and_says_so() {
     let o = run(&[
         "compare",
         task.to_str().unwrap(),
+        // At 10 intervals dc-hermite wanders (inf_pr ~ 40 for 30 iterations) and ends
+        // on either side of pounce's infeasibility test depending on rounding.
         "--intervals",
-        "10",
+        "12",
         "--csv",
         csv.to_str().unwrap(),
     ]);

@@ -73,6 +73,18 @@ pub enum HessianChoice {
     Lbfgs,
 }
 
+/// How the solver factors its KKT systems (`motus_solve::LinearSolver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LinearSolverChoice {
+    /// Condensed dense factor where it pays (inequality rows over a small dense rest),
+    /// else sparse.
+    #[default]
+    Auto,
+    /// Always the sparse factor.
+    Sparse,
+}
+
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -269,6 +281,8 @@ pub struct MethodSpec {
     pub shooting_substeps: usize,
     #[serde(default)]
     pub hessian: HessianChoice,
+    #[serde(default)]
+    pub linear_solver: LinearSolverChoice,
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
     #[serde(default = "default_max_iterations")]
@@ -333,6 +347,7 @@ impl Default for MethodSpec {
             control_points: None,
             shooting_substeps: default_substeps(),
             hessian: HessianChoice::Auto,
+            linear_solver: LinearSolverChoice::Auto,
             tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
             time_limit: None,

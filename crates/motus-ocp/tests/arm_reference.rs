@@ -317,3 +317,47 @@ fn optimal_torques_replayed_by_forward_simulation_reach_the_target_better_with_f
         errors[1]
     );
 }
+
+/// The condensed dense KKT factor (the default) and FERAL's sparse one solve the same
+/// systems, so on a well-posed case they take the same path: same iterations, same
+/// optimum to rounding.
+#[test]
+fn condensed_and_sparse_kkt_factors_take_the_same_path() {
+    use motus_ocp::solve_problem;
+    use motus_solve::{LinearSolver, PounceSolver, SolverOptions};
+    for (case, f, d) in [
+        (
+            "1",
+            Formulation::DifferentialInclusion,
+            DiscretizationKind::CentralDifference,
+        ),
+        (
+            "2",
+            Formulation::DifferentialInclusion,
+            DiscretizationKind::BSpline,
+        ),
+        (
+            "2",
+            Formulation::DirectCollocation,
+            DiscretizationKind::Hermite,
+        ),
+    ] {
+        let run = |linear_solver| {
+            let options = SolverOptions {
+                linear_solver,
+                ..SolverOptions::default()
+            };
+            let p = problem(case, f, d, None);
+            let (o, _) = solve_problem(p, &PounceSolver, &options, None, &mut |_| {}).unwrap();
+            assert!(o.solution.status.is_success(), "{case} {f:?} {d:?}");
+            o
+        };
+        let (condensed, sparse) = (run(LinearSolver::Auto), run(LinearSolver::Sparse));
+        assert_eq!(
+            condensed.solution.iterations, sparse.solution.iterations,
+            "{case} {f:?} {d:?}"
+        );
+        let gap = (condensed.final_time - sparse.final_time).abs();
+        assert!(gap < 1e-9, "{case} {f:?} {d:?}: T differs by {gap:e}");
+    }
+}

@@ -11,6 +11,8 @@
 //! * [`solver`]: the backend-neutral [`NlpSolver`] interface, its
 //!   [`SolverOptions`], progress ([`IterationInfo`]) and result ([`Solution`]).
 //! * [`pounce`]: [`PounceSolver`], the interior-point backend (pure-Rust IPOPT).
+//! * [`condensed`]: the KKT backend that condenses slack rows onto a dense
+//!   Schur complement (Bunch-Kaufman), with FERAL's sparse factor behind it.
 //! * [`check`]: [`check_derivatives`], finite-difference verification of the
 //!   gradient, the full Jacobian (including structural zeros) and the Hessian.
 //!
@@ -56,6 +58,7 @@
 //! ```
 
 pub mod check;
+pub mod condensed;
 pub mod nlp;
 pub mod pounce;
 pub mod solver;
@@ -64,5 +67,6 @@ pub use check::{check_derivatives, CheckOptions, DerivativeReport, EntryError, P
 pub use nlp::{EvalError, Nlp, NlpDims};
 pub use pounce::PounceSolver;
 pub use solver::{
-    HessianMode, IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions, WarmStart,
+    HessianMode, IterationInfo, LinearSolver, NlpSolver, Solution, SolveStatus, SolverOptions,
+    WarmStart,
 };

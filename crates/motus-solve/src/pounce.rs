@@ -6,10 +6,11 @@
 //! `solve` clears before it returns, also on unwind (the crate's only
 //! `unsafe`); everything else the adapter needs is copied up front.
 
+use crate::condensed::CondensedKkt;
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    max_violation, HessianMode, IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions,
-    WarmStart,
+    max_violation, HessianMode, IterationInfo, LinearSolver, NlpSolver, Solution, SolveStatus,
+    SolverOptions, WarmStart,
 };
 use pounce_feral::FeralSolverInterface;
 use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
@@ -73,7 +74,11 @@ impl NlpSolver for PounceSolver {
         // FERAL's rayon-parallel factor costs more in thread wake-ups than it
         // saves on KKT systems of this size: serial was 25 % faster on the arm
         // (N = 50 to 1000) and no slower on the 30-DOF reach.
-        app.set_linear_backend_factory(Box::new(|_| Box::new(FeralSolverInterface::serial())));
+        let linear_solver = options.linear_solver;
+        app.set_linear_backend_factory(Box::new(move |_| match linear_solver {
+            LinearSolver::Auto => Box::new(CondensedKkt::new()),
+            LinearSolver::Sparse => Box::new(FeralSolverInterface::serial()),
+        }));
         if configure(&mut app, options, &problem).is_err() {
             return problem.unsolved(nlp, SolveStatus::Failed);
         }

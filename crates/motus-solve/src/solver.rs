@@ -19,6 +19,17 @@ pub enum HessianMode {
     Lbfgs,
 }
 
+/// How the interior-point method factors its KKT systems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearSolver {
+    /// The condensed dense factor where inequality rows over a small dense rest
+    /// dominate the system ([`crate::condensed`]), FERAL's sparse factor otherwise.
+    #[default]
+    Auto,
+    /// Always FERAL's sparse factor.
+    Sparse,
+}
+
 /// Multipliers from a previous solve of a related problem, so a re-solve
 /// does not start the duals from scratch.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -55,6 +66,8 @@ pub struct SolverOptions {
     pub max_seconds: Option<f64>,
     /// Exact Hessian or quasi-Newton.
     pub hessian: HessianMode,
+    /// How the KKT systems are factored.
+    pub linear_solver: LinearSolver,
     /// Cooperative cancellation: when another thread (e.g. a Ctrl-C handler)
     /// sets it to `true`, the solve ends at the next iteration with
     /// [`SolveStatus::UserStop`].
@@ -74,6 +87,7 @@ impl Default for SolverOptions {
             max_iterations: 3000,
             max_seconds: None,
             hessian: HessianMode::Exact,
+            linear_solver: LinearSolver::Auto,
             stop: None,
             constraint_tolerance: 1e-8,
             warm_start: None,
