@@ -33,11 +33,13 @@
 use faer::diag::{DiagMut, DiagRef};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::lblt;
+use faer::linalg::matmul::matmul;
 use faer::perm::PermRef;
-use faer::{Conj, MatMut, MatRef, Par};
+use faer::{Accum, Conj, MatMut, MatRef, Par};
 use pounce_feral::FeralSolverInterface;
 use pounce_linsol::{EMatrixFormat, ESymSolverStatus, SparseSymLinearSolverInterface};
 use pounce_rs::{Index, Number};
+use std::collections::HashMap;
 
 /// Up to this many kept unknowns the Schur complement is always factored densely.
 const DENSE_ALWAYS: usize = 160;
@@ -78,8 +80,12 @@ struct Condensed {
     /// R index of every coupling entry, and its value.
     coupling_at: Vec<usize>,
     coupling: Vec<f64>,
-    /// (a, b, c) of each pair, and each isolated unknown's diagonal.
+    /// Pairs whose multipliers touch the same kept unknowns (the torque rows of one
+    /// evaluation point): their updates are one dense product U^T diag(w) U.
+    groups: Vec<Vec<usize>>,
+    /// (a, b, c) of each pair, (B^-1)_yy, and each isolated unknown's diagonal.
     blocks: Vec<[f64; 3]>,
+    weights: Vec<f64>,
     single_diag: Vec<f64>,
     /// S, then its LBL^T factor in place (column-major, lower triangle used).
     schur: Vec<f64>,
@@ -92,7 +98,16 @@ struct Condensed {
     buffer: MemBuffer,
     solve_buffer: MemBuffer,
     work: Vec<f64>,
+    /// U, diag(w) U and their product, for the widest group.
+    group_u: Vec<f64>,
+    group_wu: Vec<f64>,
+    group_product: Vec<f64>,
 }
+
+/// Groups of at least this many pairs over at least this many kept unknowns take the
+/// dense product; smaller ones the scalar rank-1 updates.
+const GROUP_MIN_PAIRS: usize = 4;
+const GROUP_MIN_WIDTH: usize = 8;
 
 enum Mode {
     /// Before `initialize_structure`.
@@ -263,12 +278,27 @@ fn analyse(dim: usize, rows: &[usize], cols: &[usize]) -> Option<Condensed> {
         }
     }
     let mut coupling_at = Vec::new();
+    let mut group_of: HashMap<Vec<usize>, usize> = HashMap::new();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
     for (p, list) in per_pair.iter_mut().enumerate() {
         list.sort_unstable();
         list.dedup();
         let start = coupling_at.len();
         coupling_at.extend_from_slice(list);
         pairs[p].coupling = start..coupling_at.len();
+        let g = *group_of.entry(std::mem::take(list)).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[g].push(p);
+    }
+    let (mut widest_u, mut widest_product) = (0, 0);
+    for g in &groups {
+        let width = pairs[g[0]].coupling.len();
+        if g.len() >= GROUP_MIN_PAIRS && width >= GROUP_MIN_WIDTH {
+            widest_u = widest_u.max(g.len() * width);
+            widest_product = widest_product.max(width * width);
+        }
     }
     if nr > DENSE_ALWAYS {
         let mut filled = vec![false; nr * nr];
@@ -337,6 +367,11 @@ fn analyse(dim: usize, rows: &[usize], cols: &[usize]) -> Option<Condensed> {
         coupling: vec![0.0; coupling_at.len()],
         coupling_at,
         blocks: vec![[0.0; 3]; pairs.len()],
+        weights: vec![0.0; pairs.len()],
+        groups,
+        group_u: vec![0.0; widest_u],
+        group_wu: vec![0.0; widest_u],
+        group_product: vec![0.0; widest_product],
         single_diag: vec![0.0; singles.len()],
         schur: vec![0.0; nr * nr],
         scaling: vec![1.0; nr],
@@ -445,7 +480,7 @@ impl Condensed {
                 negative += 1;
             }
         }
-        for (p, pair) in self.pairs.iter().enumerate() {
+        for p in 0..self.pairs.len() {
             let [a, b, c] = self.blocks[p];
             let det = a * c - b * b;
             if !det.is_finite() || det.abs() <= 4.0 * f64::EPSILON * (a.abs() * c.abs() + b * b) {
@@ -456,18 +491,9 @@ impl Condensed {
             } else if a < 0.0 {
                 negative += 2;
             }
-            // S -= (B^-1)_yy u u^T, lower triangle (coupling indices ascend).
-            let w = a / det;
-            let range = pair.coupling.clone();
-            let at = &self.coupling_at[range.clone()];
-            let u = &self.coupling[range];
-            for (k, (&rk, &uk)) in at.iter().zip(u).enumerate() {
-                let f = w * uk;
-                for (&rl, &ul) in at[..=k].iter().zip(&u[..=k]) {
-                    self.schur[rl * nr + rk] -= f * ul;
-                }
-            }
+            self.weights[p] = a / det;
         }
+        self.update_schur();
         if nr == 0 {
             return Some((negative, zero));
         }
@@ -491,6 +517,55 @@ impl Condensed {
         let zero_below = f64::EPSILON * nr as f64;
         let (n, z) = pivot_inertia(&self.diag, &self.subdiag, zero_below);
         Some((negative + n, zero + z))
+    }
+
+    /// S -= sum_p (B_p^-1)_yy u_p u_p^T over the lower triangle (coupling indices
+    /// ascend, so (k, l) with l <= k is (row at[k], column at[l])).
+    fn update_schur(&mut self) {
+        let nr = self.kept.len();
+        for group in &self.groups {
+            let range = self.pairs[group[0]].coupling.clone();
+            let (m, p) = (group.len(), range.len());
+            let at = &self.coupling_at[range];
+            if m < GROUP_MIN_PAIRS || p < GROUP_MIN_WIDTH {
+                for &q in group {
+                    let range = self.pairs[q].coupling.clone();
+                    let u = &self.coupling[range];
+                    let w = self.weights[q];
+                    for (k, (&rk, &uk)) in at.iter().zip(u).enumerate() {
+                        let f = w * uk;
+                        for (&rl, &ul) in at[..=k].iter().zip(&u[..=k]) {
+                            self.schur[rl * nr + rk] -= f * ul;
+                        }
+                    }
+                }
+                continue;
+            }
+            // U (m x p, column-major) and diag(w) U, then the p x p product U^T diag(w) U.
+            let (u, wu) = (&mut self.group_u[..m * p], &mut self.group_wu[..m * p]);
+            for (row, &q) in group.iter().enumerate() {
+                let values = &self.coupling[self.pairs[q].coupling.clone()];
+                let w = self.weights[q];
+                for (col, &v) in values.iter().enumerate() {
+                    u[col * m + row] = v;
+                    wu[col * m + row] = w * v;
+                }
+            }
+            let product = &mut self.group_product[..p * p];
+            matmul(
+                MatMut::from_column_major_slice_mut(product, p, p),
+                Accum::Replace,
+                MatRef::from_column_major_slice(u, m, p).transpose(),
+                MatRef::from_column_major_slice(wu, m, p),
+                1.0,
+                Par::Seq,
+            );
+            for (l, &rl) in at.iter().enumerate() {
+                for (k, &rk) in at.iter().enumerate().skip(l) {
+                    self.schur[rl * nr + rk] -= product[l * p + k];
+                }
+            }
+        }
     }
 
     /// Solves K x = r in place for one right-hand side.
