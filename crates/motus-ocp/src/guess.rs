@@ -24,8 +24,9 @@
 //!   time); direct-collocation torques by inverse dynamics of the fitted profile,
 //!   shooting torques interpolated from the samples.
 
-use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
+use crate::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
 use crate::collision::CollisionBlock;
+use crate::kinematic::{point_rows_hessian, KinematicWork};
 use crate::solve::Samples;
 use crate::task::{FinalTime, Formulation, GuessChoice, Problem};
 use crate::transcription::Transcription;
@@ -191,6 +192,7 @@ struct IkNlp {
     jac_structure: Vec<(usize, usize)>,
     hess_structure: Vec<(usize, usize)>,
     data: Data<f64>,
+    kw: KinematicWork,
     s0: Scratch<f64>,
     s1: Scratch<D1>,
     s2: Scratch<D2>,
@@ -295,6 +297,7 @@ impl IkNlp {
             jac_structure,
             hess_structure,
             data: Data::new(&p.model),
+            kw: KinematicWork::new(&p.model),
             s0: Scratch::new(&p.model),
             s1: Scratch::new(&p.model),
             s2: Scratch::new(&p.model),
@@ -390,7 +393,26 @@ impl Nlp for IkNlp {
         values: &mut [f64],
     ) -> Result<(), EvalError> {
         values.iter_mut().for_each(|v| *v = 0.0);
-        weighted_hessian(&self.rows, x, lambda, values, &mut self.s2, &mut self.ad);
+        let np = self.rows.points.len();
+        let model = &self.rows.problem.model;
+        point_rows_hessian(
+            model,
+            &self.rows.points,
+            x,
+            &lambda[..np],
+            values,
+            &mut self.kw,
+        );
+        if !self.rows.collisions.pairs.is_empty() {
+            self.rows.collisions.hessian_closed_form(
+                x,
+                &lambda[np..],
+                values,
+                &mut self.kw,
+                &mut self.s1,
+                &mut self.s2,
+            );
+        }
         for j in 0..self.n() {
             values[j * (j + 1) / 2 + j] += 2.0 * objective_factor * self.weights[j];
         }
@@ -536,4 +558,42 @@ pub fn warm_start(nlp: &Transcription, prev: &Samples) -> Result<Vec<f64>, Guess
         }
     }
     Ok(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ad::weighted_hessian;
+    use crate::task::load_task;
+    use std::path::Path;
+
+    /// The closed-form IK Hessian (targets and collision clearances) equals the generic
+    /// hyper-dual AD of the same rows.
+    #[test]
+    fn closed_form_ik_hessian_equals_the_generic_ad() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/upper-body/reach-around-obstacle.toml");
+        let (_, p) = load_task(&path).expect("example task");
+        let mut nlp = IkNlp::new(&p);
+        assert!(!nlp.rows.collisions.pairs.is_empty() && !nlp.rows.points.is_empty());
+        let n = nlp.n();
+        let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();
+        let m = nlp.g_lower.len();
+        let lambda: Vec<f64> = (0..m).map(|r| ((r as f64) * 0.9).cos()).collect();
+        let mut closed = vec![0.0; nlp.hess_structure.len()];
+        nlp.hessian_values(&x, 0.0, &lambda, &mut closed).unwrap();
+        let mut generic = vec![0.0; closed.len()];
+        weighted_hessian(
+            &nlp.rows,
+            &x,
+            &lambda,
+            &mut generic,
+            &mut nlp.s2,
+            &mut nlp.ad,
+        );
+        let scale = generic.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        for (k, (c, g)) in closed.iter().zip(&generic).enumerate() {
+            assert!((c - g).abs() <= 1e-10 * scale, "entry {k}: {c} vs {g}");
+        }
+    }
 }

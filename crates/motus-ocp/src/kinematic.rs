@@ -357,14 +357,57 @@ impl TargetBlock {
         kw: &mut KinematicWork,
     ) {
         let model = &self.problem.model;
-        let n = model.dof();
-        forward_kinematics(model, &mut kw.data, q);
-        kw.hq.iter_mut().for_each(|v| *v = 0.0);
-        for (k, (point, _)) in self.problem.final_points.iter().enumerate() {
-            let pt = &model.points[*point];
-            let g = [weights[3 * k], weights[3 * k + 1], weights[3 * k + 2]];
-            point_weighted_hessian_add(model, &kw.data, pt.link, &pt.position, &g, &mut kw.hq);
-        }
-        add_packed(&kw.hq, n, hess);
+        let points = self
+            .problem
+            .final_points
+            .iter()
+            .enumerate()
+            .map(|(k, (point, _))| {
+                let pt = &model.points[*point];
+                let g = [weights[3 * k], weights[3 * k + 1], weights[3 * k + 2]];
+                (pt.link, pt.position, g)
+            });
+        add_point_hessians(model, q, points, hess, kw);
     }
+}
+
+/// Adds the Hessian over q of sum_r weights[r] x_r into `hess` (packed lower
+/// triangle), each x_r the world coordinate `axis` of the point `position` fixed on
+/// `link`: the rows of the inverse-kinematics posture ([`crate::guess`]).
+pub fn point_rows_hessian(
+    model: &Model,
+    rows: &[(usize, [f64; 3], usize)],
+    q: &[f64],
+    weights: &[f64],
+    hess: &mut [f64],
+    kw: &mut KinematicWork,
+) {
+    let points = rows
+        .iter()
+        .zip(weights)
+        .map(|(&(link, position, axis), &w)| {
+            let mut g = [0.0; 3];
+            g[axis] = w;
+            (link, position, g)
+        });
+    add_point_hessians(model, q, points, hess, kw);
+}
+
+/// Adds sum_k d^2 (g_k . x_k)/dq^2 over points x_k (link, position in its frame) into
+/// `hess` (packed lower triangle).
+fn add_point_hessians(
+    model: &Model,
+    q: &[f64],
+    points: impl Iterator<Item = (usize, [f64; 3], [f64; 3])>,
+    hess: &mut [f64],
+    kw: &mut KinematicWork,
+) {
+    forward_kinematics(model, &mut kw.data, q);
+    kw.hq.iter_mut().for_each(|v| *v = 0.0);
+    for (link, position, g) in points {
+        if g != [0.0; 3] {
+            point_weighted_hessian_add(model, &kw.data, link, &position, &g, &mut kw.hq);
+        }
+    }
+    add_packed(&kw.hq, model.dof(), hess);
 }
