@@ -123,7 +123,7 @@ use crate::dynamics::{
 use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
 use nalgebra::{Const, U1};
-use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
 /// Directions propagated per dual-number evaluation.
@@ -715,6 +715,18 @@ struct HyperWorkspace {
     qdd: Vec<HyperDual>,
 }
 
+/// Workspace of the weighted Hessian: scalar tangents along one q_k at a time.
+#[derive(Debug, Clone)]
+struct TangentWorkspace {
+    passes: Passes<Dual64>,
+    q: Vec<Dual64>,
+    qd: Vec<Dual64>,
+    qdd: Vec<Dual64>,
+    out: Vec<Dual64>,
+    unit: Vec<f64>,
+    grad: Vec<f64>,
+}
+
 /// Everything the derivative functions need, preallocated for one model: no function
 /// of this module allocates after [`DerivativeWorkspace::new`] (except the reference
 /// [`inverse_dynamics_weighted_hessian_hyperdual`], once, on its first call).
@@ -723,7 +735,7 @@ struct HyperWorkspace {
 pub struct DerivativeWorkspace {
     n: usize,
     real: Passes<f64>,
-    dual: Passes<Dual>,
+    tangent: TangentWorkspace,
     result: InverseDynamicsDerivatives,
     data: Data<f64>,
     ad_data: Data<Dual>,
@@ -741,7 +753,15 @@ impl DerivativeWorkspace {
         Self {
             n,
             real: Passes::new(model),
-            dual: Passes::new(model),
+            tangent: TangentWorkspace {
+                passes: Passes::new(model),
+                q: vec![Dual64::from(0.0); n],
+                qd: vec![Dual64::from(0.0); n],
+                qdd: vec![Dual64::from(0.0); n],
+                out: vec![Dual64::from(0.0); 3 * n],
+                unit: vec![0.0; n],
+                grad: vec![0.0; 3 * n],
+            },
             result: InverseDynamicsDerivatives::new(n),
             data: Data::new(model),
             ad_data: Data::new(model),
@@ -899,35 +919,53 @@ pub fn inverse_dynamics_weighted_hessian(
         "state vectors must have length {n}"
     );
     assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
-    for start in (0..2 * n).step_by(CHUNK) {
-        for i in 0..n {
-            ws.ad_q[i] = seed(q[i], i, start);
-            ws.ad_qd[i] = seed(qd[i], n + i, start);
-            ws.ad_qdd[i] = Dual::from(qdd[i]);
-        }
-        ws.dual
-            .run(model, &ws.ad_q, &ws.ad_qd, &ws.ad_qdd, external);
-        ws.dual.weighted_gradient(model, lambda, &mut ws.ad_out);
-        let end = (start + CHUNK).min(2 * n);
-        for (r, g) in ws.ad_out.iter().enumerate() {
-            for col in start..end {
-                out[r * nv + col] = eps(g, col - start);
-            }
+    assert_eq!(lambda.len(), n, "lambda must have length {n}");
+    let t = &mut ws.tangent;
+    // Columns q_k: one scalar tangent along q_k through the whole gradient.
+    for i in 0..n {
+        t.q[i] = Dual64::from(q[i]);
+        t.qd[i] = Dual64::from(qd[i]);
+        t.qdd[i] = Dual64::from(qdd[i]);
+    }
+    for k in 0..n {
+        t.q[k].eps = 1.0;
+        t.passes.run(model, &t.q, &t.qd, &t.qdd, external);
+        t.passes.weighted_gradient(model, lambda, &mut t.out);
+        t.q[k].eps = 0.0;
+        for (r, g) in t.out.iter().enumerate() {
+            out[r * nv + k] = g.eps;
         }
     }
-    let nd = 2 * n;
-    for r in 0..nd {
-        for col in r + 1..nd {
-            let v = 0.5 * (out[r * nv + col] + out[col * nv + r]);
-            out[r * nv + col] = v;
-            out[col * nv + r] = v;
+    // Columns qd_k of the qd rows: lambda^T dtau/dqd is linear in qd, so its
+    // derivative along qd_k is its value at qd = e_k.
+    t.unit.iter_mut().for_each(|v| *v = 0.0);
+    for k in 0..n {
+        t.unit[k] = 1.0;
+        ws.real.run(model, q, &t.unit, qdd, external);
+        ws.real.weighted_gradient(model, lambda, &mut t.grad);
+        t.unit[k] = 0.0;
+        for r in 0..n {
+            out[(n + r) * nv + n + k] = t.grad[n + r];
         }
-        for l in nd..nv {
+    }
+    for r in 0..n {
+        // The q-q block and the qd-qd block: symmetrise (the mixed partials agree
+        // to rounding); the q-qd and q-qdd blocks: mirror the q columns.
+        for col in r + 1..n {
+            for b in [0, n] {
+                let (i, j) = (b + r, b + col);
+                let v = 0.5 * (out[i * nv + j] + out[j * nv + i]);
+                out[i * nv + j] = v;
+                out[j * nv + i] = v;
+            }
+        }
+        for l in n..nv {
             out[r * nv + l] = out[l * nv + r];
         }
     }
-    for r in nd..nv {
-        out[r * nv + nd..r * nv + nv]
+    for r in n..nv {
+        let lo = if r < 2 * n { 2 * n } else { n };
+        out[r * nv + lo..r * nv + nv]
             .iter_mut()
             .for_each(|v| *v = 0.0);
     }
