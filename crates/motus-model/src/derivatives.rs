@@ -271,6 +271,32 @@ impl<S: Real> Inertia<S> {
             lin: m.lin.scale(self.mass) - self.h.cross(&m.ang),
         }
     }
+    /// The upper-left block of B = v x* I - I v x + (. x* I v) for the motion v, with
+    /// `hm` = I v: B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n
+    /// the angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
+    #[inline(always)]
+    fn b11(&self, v: &Sv<S>, hm: &Sv<S>) -> M3<S> {
+        let (io, h) = (&self.io, &self.h);
+        let (w, vl) = (&v.ang, &v.lin);
+        let cols = [
+            w.cross(&io.col(0)),
+            w.cross(&io.col(1)),
+            w.cross(&io.col(2)),
+        ];
+        let vh = vl.dot(h) * 2.0;
+        let n_x = M3::skew(&hm.ang);
+        let mut b11 = M3::zero();
+        for r in 0..3 {
+            for col in 0..3 {
+                b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
+                    - h.0[r] * vl.0[col]
+                    - vl.0[r] * h.0[col]
+                    - n_x.0[r][col];
+            }
+            b11.0[r][r] += vh;
+        }
+        b11
+    }
     #[inline(always)]
     fn add(&mut self, o: &Self) {
         self.mass += o.mass;
@@ -298,6 +324,15 @@ struct Packed<S> {
     alpha: [S; 6],
     d: [S; 6],
     dd: [S; 6],
+}
+
+/// An f64 spatial vector as one of another scalar type.
+#[inline(always)]
+fn lift_sv<S: Real>(v: &Sv<f64>) -> Sv<S> {
+    Sv {
+        ang: V3::from_f64(v.ang.0),
+        lin: V3::from_f64(v.lin.0),
+    }
 }
 
 /// Dot product in four independent partial sums (so that it vectorises).
@@ -347,6 +382,8 @@ struct Passes<S> {
     w: Vec<Sv<S>>,
     /// Body, then (after the backward pass) composite inertia of the subtree.
     inertia: Vec<Inertia<S>>,
+    /// The body inertias alone (kept for the qd columns of the Hessian).
+    body: Vec<Inertia<S>>,
     /// Body, then subtree net force (inertial minus external).
     force: Vec<Sv<S>>,
     /// Body, then subtree sums of the non-zero blocks of the velocity-derivative
@@ -387,6 +424,7 @@ impl<S: Real> Passes<S> {
             u: vec![Sv::zero(); n],
             w: vec![Sv::zero(); n],
             inertia: vec![Inertia::zero(); n],
+            body: vec![Inertia::zero(); n],
             force: vec![Sv::zero(); n],
             b11: vec![M3::zero(); n],
             momentum: vec![V3::zero(); n],
@@ -419,8 +457,20 @@ impl<S: Real> Passes<S> {
         }
     }
 
-    /// Forward and backward passes: tau and the per-joint coefficients.
-    fn run(&mut self, model: &Model, q: &[S], qd: &[S], qdd: &[S], external: &[ExternalForce]) {
+    /// Forward and backward passes: tau and the per-joint coefficients. With `only` =
+    /// (related, real), the joints not marked related take the values of the f64
+    /// passes `real` at the same point instead (their derivatives vanish): for a
+    /// tangent along q_k, every joint but the subtree and the ancestors of k.
+    fn run(
+        &mut self,
+        model: &Model,
+        q: &[S],
+        qd: &[S],
+        qdd: &[S],
+        external: &[ExternalForce],
+        only: Option<(&[bool], &Passes<f64>)>,
+    ) {
+        let related = |j: usize| only.is_none_or(|(r, _)| r[j]);
         let n = model.dof();
         assert!(
             q.len() == n && qd.len() == n && qdd.len() == n,
@@ -429,6 +479,9 @@ impl<S: Real> Passes<S> {
         forward_kinematics(model, &mut self.fk, q);
         let minus_g = -V3::<S>::from_f64(model.gravity);
         for (j, joint) in model.joints.iter().enumerate() {
+            if !related(j) {
+                continue;
+            }
             let (z, o, vp, ap) = match joint.parent {
                 None => (
                     V3::from_f64([0.0, 0.0, 1.0]),
@@ -470,6 +523,7 @@ impl<S: Real> Passes<S> {
             let link = &model.links[j];
             if link.mass == 0.0 && link.inertia == [[0.0; 3]; 3] {
                 self.inertia[j] = Inertia::zero();
+                self.body[j] = Inertia::zero();
                 self.force[j] = Sv::zero();
                 self.b11[j] = M3::zero();
                 self.momentum[j] = V3::zero();
@@ -491,32 +545,16 @@ impl<S: Real> Passes<S> {
             let inertia = Inertia { mass, h, io };
             let hm = inertia.apply(&v);
             self.force[j] = inertia.apply(&a) + v.cross_force(&hm);
-            // B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n the
-            // angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
-            let (w, vl) = (&v.ang, &v.lin);
-            let cols = [
-                w.cross(&io.col(0)),
-                w.cross(&io.col(1)),
-                w.cross(&io.col(2)),
-            ];
-            let vh = vl.dot(&h) * 2.0;
-            let n_x = M3::skew(&hm.ang);
-            let mut b11 = M3::zero();
-            for r in 0..3 {
-                for col in 0..3 {
-                    b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
-                        - h.0[r] * vl.0[col]
-                        - vl.0[r] * h.0[col]
-                        - n_x.0[r][col];
-                }
-                b11.0[r][r] += vh;
-            }
-            self.b11[j] = b11;
+            self.b11[j] = inertia.b11(&v, &hm);
             self.momentum[j] = hm.lin;
             self.inertia[j] = inertia;
+            self.body[j] = inertia;
         }
         for e in external {
             let k = e.link;
+            if !related(k) {
+                continue;
+            }
             let p = point_position(&self.fk, k, &e.point);
             let f = V3::<S>::from_f64(e.force);
             self.force[k] -= Sv {
@@ -555,33 +593,61 @@ impl<S: Real> Passes<S> {
         } = self;
         for j in (0..n).rev() {
             let joint = &model.joints[j];
-            let (s, u, f) = (&axes[j], &us[j], &force[j]);
-            tau[j] = s.dot(f);
-            if joint.stiffness != 0.0 {
-                tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
-            }
-            let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
-            alpha[j] = ic.apply(s);
-            beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
-            let b_u = Sv {
-                ang: b11.mul_vec(&u.ang),
-                lin: u.ang.cross(hf).scale(c(2.0)),
-            };
-            let b_s = Sv {
-                ang: b11.mul_vec(&s.ang),
-                lin: s.ang.cross(hf).scale(c(2.0)),
-            };
-            d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
-            dd[j] = b_s - ic.apply(u).scale(c(2.0));
-            if has_ext[j] {
-                let (ep, ef) = (&ext_p[j], &ext_f[j]);
-                gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
-                d[j] += Sv {
-                    ang: ep.mul_vec(&s.ang),
-                    lin: s.ang.cross(ef),
+            if let Some((_, real)) = only.filter(|(r, _)| !r[j]) {
+                // The whole subtree of j is unrelated: its sums come from `real`.
+                axes[j] = lift_sv(&real.s[j]);
+                us[j] = lift_sv(&real.u[j]);
+                ws[j] = lift_sv(&real.w[j]);
+                inertia[j] = Inertia {
+                    mass: c(real.inertia[j].mass),
+                    h: V3::from_f64(real.inertia[j].h.0),
+                    io: M3::from_f64(real.inertia[j].io.0),
                 };
+                force[j] = lift_sv(&real.force[j]);
+                b11s[j] = M3::from_f64(real.b11[j].0);
+                momentum[j] = V3::from_f64(real.momentum[j].0);
+                ext_p[j] = M3::from_f64(real.ext_p[j].0);
+                ext_f[j] = V3::from_f64(real.ext_f[j].0);
+                has_ext[j] = real.has_ext[j];
+                alpha[j] = lift_sv(&real.alpha[j]);
+                beta[j] = V3::from_f64(real.beta[j].0);
+                gamma[j] = V3::from_f64(real.gamma[j].0);
+                d[j] = lift_sv(&real.d[j]);
+                dd[j] = lift_sv(&real.dd[j]);
+                tau[j] = c(real.tau[j]);
+                match joint.parent {
+                    Some(p) if related(p) => {}
+                    _ => continue,
+                }
             } else {
-                gamma[j] = V3::zero();
+                let (s, u, f) = (&axes[j], &us[j], &force[j]);
+                tau[j] = s.dot(f);
+                if joint.stiffness != 0.0 {
+                    tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+                }
+                let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
+                alpha[j] = ic.apply(s);
+                beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
+                let b_u = Sv {
+                    ang: b11.mul_vec(&u.ang),
+                    lin: u.ang.cross(hf).scale(c(2.0)),
+                };
+                let b_s = Sv {
+                    ang: b11.mul_vec(&s.ang),
+                    lin: s.ang.cross(hf).scale(c(2.0)),
+                };
+                d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
+                dd[j] = b_s - ic.apply(u).scale(c(2.0));
+                if has_ext[j] {
+                    let (ep, ef) = (&ext_p[j], &ext_f[j]);
+                    gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
+                    d[j] += Sv {
+                        ang: ep.mul_vec(&s.ang),
+                        lin: s.ang.cross(ef),
+                    };
+                } else {
+                    gamma[j] = V3::zero();
+                }
             }
             if let Some(p) = joint.parent {
                 // p < j: split the arrays to add child j into parent p in place.
@@ -702,6 +768,73 @@ impl<S: Real> Passes<S> {
     }
 }
 
+impl Passes<f64> {
+    /// Column k of the qd-qd block of the Hessian of lambda^T tau, written into `col`
+    /// (length n). lambda^T dtau/dqd is linear in qd (B, u and D' are linear in v, and
+    /// I^c S does not depend on it), so its derivative along qd_k is its value at qd =
+    /// e_k, where v_j = S_k on the subtree of k and 0 elsewhere: only the velocity
+    /// terms of the passes, from the inertias and axes of [`Self::run`] and the sums
+    /// of [`Self::weighted_gradient`] at the same q and lambda.
+    fn qd_column(
+        &self,
+        model: &Model,
+        k: usize,
+        lambda: &[f64],
+        lin: &mut Linear,
+        col: &mut [f64],
+    ) {
+        let n = model.dof();
+        let sk = self.s[k];
+        for (j, joint) in model.joints.iter().enumerate() {
+            let below = j == k || (j > k && joint.parent.is_some_and(|p| lin.below[p]));
+            lin.below[j] = below;
+            if below {
+                let body = &self.body[j];
+                let hm = body.apply(&sk);
+                lin.b11[j] = body.b11(&sk, &hm);
+                lin.momentum[j] = hm.lin;
+                lin.u[j] = if j == k {
+                    Sv::zero()
+                } else {
+                    self.s[j].cross_motion(&sk)
+                };
+            } else {
+                lin.b11[j] = M3::zero();
+                lin.momentum[j] = V3::zero();
+                lin.u[j] = Sv::zero();
+            }
+            lin.sum_beta[j] = V3::zero();
+        }
+        for j in (0..n).rev() {
+            let (s, u) = (&self.s[j], &lin.u[j]);
+            let (b11, hf) = (lin.b11[j], lin.momentum[j]);
+            let beta = b11.tr_mul_vec(&s.ang) - s.lin.cross(&hf).scale(2.0);
+            let b_s = Sv {
+                ang: b11.mul_vec(&s.ang),
+                lin: s.ang.cross(&hf).scale(2.0),
+            };
+            let dd = b_s - self.inertia[j].apply(u).scale(2.0);
+            let sb = lin.sum_beta[j] + beta.scale(lambda[j]);
+            col[j] = sb.dot(&s.ang) - self.sum_alpha[j].dot(u) * 2.0 + self.ancestors[j].dot(&dd);
+            if let Some(p) = model.joints[j].parent {
+                lin.sum_beta[p] += sb;
+                lin.b11[p] = lin.b11[p].add(&b11);
+                lin.momentum[p] += hf;
+            }
+        }
+    }
+}
+
+/// Scratch of [`Passes::qd_column`].
+#[derive(Debug, Clone)]
+struct Linear {
+    below: Vec<bool>,
+    b11: Vec<M3<f64>>,
+    momentum: Vec<V3<f64>>,
+    u: Vec<Sv<f64>>,
+    sum_beta: Vec<V3<f64>>,
+}
+
 // ---------------------------------------------------------------------------------
 // Workspace and public API.
 // ---------------------------------------------------------------------------------
@@ -723,7 +856,9 @@ struct TangentWorkspace {
     qd: Vec<Dual64>,
     qdd: Vec<Dual64>,
     out: Vec<Dual64>,
-    unit: Vec<f64>,
+    related: Vec<bool>,
+    linear: Linear,
+    column: Vec<f64>,
     grad: Vec<f64>,
 }
 
@@ -759,7 +894,15 @@ impl DerivativeWorkspace {
                 qd: vec![Dual64::from(0.0); n],
                 qdd: vec![Dual64::from(0.0); n],
                 out: vec![Dual64::from(0.0); 3 * n],
-                unit: vec![0.0; n],
+                linear: Linear {
+                    below: vec![false; n],
+                    b11: vec![M3::zero(); n],
+                    momentum: vec![V3::zero(); n],
+                    u: vec![Sv::zero(); n],
+                    sum_beta: vec![V3::zero(); n],
+                },
+                related: vec![false; n],
+                column: vec![0.0; n],
                 grad: vec![0.0; 3 * n],
             },
             result: InverseDynamicsDerivatives::new(n),
@@ -815,7 +958,7 @@ pub fn inverse_dynamics_derivatives<'a>(
     qdd: &[f64],
     external: &[ExternalForce],
 ) -> &'a InverseDynamicsDerivatives {
-    ws.real.run(model, q, qd, qdd, external);
+    ws.real.run(model, q, qd, qdd, external, None);
     let r = &mut ws.result;
     r.tau.copy_from_slice(&ws.real.tau);
     ws.real
@@ -889,18 +1032,14 @@ pub fn inverse_dynamics_weighted_gradient(
     out: &mut [f64],
 ) {
     assert_eq!(out.len(), 3 * ws.n, "out must have length 3n");
-    ws.real.run(model, q, qd, qdd, external);
+    ws.real.run(model, q, qd, qdd, external, None);
     ws.real.weighted_gradient(model, lambda, out);
 }
 
 /// The exact Hessian of lambda^T tau(q, qd, qdd) with respect to x = (q, qd, qdd):
 /// `out` is 3n x 3n, row-major, symmetric. The qdd-qdd and qd-qdd blocks are zero
-/// (tau is linear in qdd and M does not depend on qd).
-///
-/// Method: forward-mode differentiation ([`Dual`], `CHUNK` directions per pass) of
-/// the O(n) analytic weighted gradient ([`inverse_dynamics_weighted_gradient`]) along
-/// the 2n directions (q, qd); the qdd columns follow by symmetry. Each block of the
-/// result is then symmetrised (the two mixed partials agree to rounding).
+/// (tau is linear in qdd and M does not depend on qd). See
+/// [`inverse_dynamics_weighted_gradient_hessian`] for the method.
 #[allow(clippy::too_many_arguments)]
 pub fn inverse_dynamics_weighted_hessian(
     model: &Model,
@@ -912,45 +1051,87 @@ pub fn inverse_dynamics_weighted_hessian(
     lambda: &[f64],
     out: &mut [f64],
 ) {
+    let mut grad = std::mem::take(&mut ws.tangent.grad);
+    inverse_dynamics_weighted_gradient_hessian(
+        model, ws, q, qd, qdd, external, lambda, &mut grad, out,
+    );
+    ws.tangent.grad = grad;
+}
+
+/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n) and the exact
+/// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
+/// qdd) together.
+///
+/// Method: the columns of q_k are a forward-mode derivative ([`Dual64`], one direction
+/// per pass) of the O(n) analytic weighted gradient; the qd-qd block follows from the
+/// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
+/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
+/// blocks are then symmetrised (the two mixed partials agree to rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_gradient_hessian(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    grad: &mut [f64],
+    out: &mut [f64],
+) {
     let n = ws.n;
     let nv = 3 * n;
     assert!(
         q.len() == n && qd.len() == n && qdd.len() == n,
         "state vectors must have length {n}"
     );
-    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
     assert_eq!(lambda.len(), n, "lambda must have length {n}");
+    assert_eq!(grad.len(), nv, "grad must have length 3n");
+    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
     let t = &mut ws.tangent;
-    // Columns q_k: one scalar tangent along q_k through the whole gradient.
+    // A scalar dual number carries no Option and no per-chunk matrix, unlike
+    // DualSVec64: cheaper per direction than 8 directions at once.
     for i in 0..n {
         t.q[i] = Dual64::from(q[i]);
         t.qd[i] = Dual64::from(qd[i]);
         t.qdd[i] = Dual64::from(qdd[i]);
     }
+    ws.real.run(model, q, qd, qdd, external, None);
     for k in 0..n {
+        // A tangent along q_k reaches only the subtree and the ancestors of k.
+        for (j, joint) in model.joints.iter().enumerate() {
+            let below = j == k || (j > k && joint.parent.is_some_and(|p| t.related[p] && p >= k));
+            t.related[j] = below;
+        }
+        let mut a = model.joints[k].parent;
+        while let Some(p) = a {
+            t.related[p] = true;
+            a = model.joints[p].parent;
+        }
         t.q[k].eps = 1.0;
-        t.passes.run(model, &t.q, &t.qd, &t.qdd, external);
+        t.passes.run(
+            model,
+            &t.q,
+            &t.qd,
+            &t.qdd,
+            external,
+            Some((&t.related, &ws.real)),
+        );
         t.passes.weighted_gradient(model, lambda, &mut t.out);
         t.q[k].eps = 0.0;
         for (r, g) in t.out.iter().enumerate() {
             out[r * nv + k] = g.eps;
         }
     }
-    // Columns qd_k of the qd rows: lambda^T dtau/dqd is linear in qd, so its
-    // derivative along qd_k is its value at qd = e_k.
-    t.unit.iter_mut().for_each(|v| *v = 0.0);
+    ws.real.weighted_gradient(model, lambda, grad);
     for k in 0..n {
-        t.unit[k] = 1.0;
-        ws.real.run(model, q, &t.unit, qdd, external);
-        ws.real.weighted_gradient(model, lambda, &mut t.grad);
-        t.unit[k] = 0.0;
-        for r in 0..n {
-            out[(n + r) * nv + n + k] = t.grad[n + r];
+        ws.real
+            .qd_column(model, k, lambda, &mut t.linear, &mut t.column);
+        for (r, h) in t.column.iter().enumerate() {
+            out[(n + r) * nv + n + k] = *h;
         }
     }
     for r in 0..n {
-        // The q-q block and the qd-qd block: symmetrise (the mixed partials agree
-        // to rounding); the q-qd and q-qdd blocks: mirror the q columns.
         for col in r + 1..n {
             for b in [0, n] {
                 let (i, j) = (b + r, b + col);
@@ -964,8 +1145,8 @@ pub fn inverse_dynamics_weighted_hessian(
         }
     }
     for r in n..nv {
-        let lo = if r < 2 * n { 2 * n } else { n };
-        out[r * nv + lo..r * nv + nv]
+        let zero_from = if r < 2 * n { 2 * n } else { n };
+        out[r * nv + zero_from..r * nv + nv]
             .iter_mut()
             .for_each(|v| *v = 0.0);
     }

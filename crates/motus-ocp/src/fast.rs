@@ -330,7 +330,7 @@ impl FastPlan {
             fw.gz.resize(nz, 0.0);
             let model = &block.problem.model;
             let loads = &block.problem.loads;
-            if n <= SMALL_MODEL {
+            if n <= 0 {
                 small_weighted_hessian(model, fw, loads);
             } else {
                 inverse_dynamics_weighted_hessian(
