@@ -19,48 +19,9 @@
 use crate::blocks::{discomfort, PointBlock, DISCOMFORT_G};
 use crate::task::Term;
 use motus_model::derivatives::{
-    inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient,
-    inverse_dynamics_weighted_hessian, DerivativeWorkspace,
+    inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace,
 };
-use motus_model::dynamics::inverse_dynamics;
-use motus_model::{Data, ExternalForce, Model};
-use num_dual::{Dual2_64, HyperDual64};
-
-/// Up to this many joints the weighted Hessian of the torques comes from scalar
-/// hyper-dual numbers, one RNEA per non-zero entry, which is cheaper there than the
-/// analytic-gradient path of motus-model.
-const SMALL_MODEL: usize = 4;
-
-/// H_z of mu^T tau(z), z = (q, qd, qdd), into `fw.hz` (3n x 3n). tau is linear in qdd and
-/// quadratic in qd, so the (qd, qdd) and (qdd, qdd) blocks vanish and are skipped.
-fn small_weighted_hessian(model: &Model, fw: &mut FastWork, loads: &[ExternalForce]) {
-    let n = fw.q.len();
-    let nz = 3 * n;
-    fw.hz_in.clear();
-    fw.hz_in.extend(
-        fw.q.iter()
-            .chain(&fw.qd)
-            .chain(&fw.qdd)
-            .map(|&v| HyperDual64::from_re(v)),
-    );
-    for i in 0..nz {
-        for j in 0..=i {
-            if i >= 2 * n && j >= n {
-                continue; // (qdd, qd) or (qdd, qdd): zero
-            }
-            fw.hz_in[i].eps1 = 1.0;
-            fw.hz_in[j].eps2 = 1.0;
-            let (q, rest) = fw.hz_in.split_at(n);
-            let (qd, qdd) = rest.split_at(n);
-            let tau = inverse_dynamics(model, &mut fw.hd, q, qd, qdd, loads);
-            let h: f64 = tau.iter().zip(&fw.mu).map(|(t, m)| m * t.eps1eps2).sum();
-            fw.hz[i * nz + j] = h;
-            fw.hz[j * nz + i] = h;
-            fw.hz_in[i].eps1 = 0.0;
-            fw.hz_in[j].eps2 = 0.0;
-        }
-    }
-}
+use num_dual::Dual2_64;
 
 /// Precomputed maps of one point block.
 #[derive(Debug, Clone)]
@@ -95,8 +56,6 @@ pub struct FastWork {
     hw: Vec<f64>,
     mu: Vec<f64>,
     tau: Vec<f64>,
-    hd: Data<HyperDual64>,
-    hz_in: Vec<HyperDual64>,
 }
 
 impl FastWork {
@@ -114,8 +73,6 @@ impl FastWork {
             hw: vec![],
             mu: vec![],
             tau: vec![],
-            hd: Data::new(model),
-            hz_in: vec![],
         }
     }
 }
@@ -330,15 +287,8 @@ impl FastPlan {
             fw.gz.resize(nz, 0.0);
             let model = &block.problem.model;
             let loads = &block.problem.loads;
-            if n <= 0 {
-                small_weighted_hessian(model, fw, loads);
-            } else {
-                inverse_dynamics_weighted_hessian(
-                    model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.hz,
-                );
-            }
-            inverse_dynamics_weighted_gradient(
-                model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.gz,
+            inverse_dynamics_weighted_gradient_hessian(
+                model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.gz, &mut fw.hz,
             );
             // dz/dw: z_k depends on w_k (scale) and on T.
             let scale = |k: usize| match k / n {
