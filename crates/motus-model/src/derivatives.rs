@@ -335,6 +335,26 @@ fn lift_sv<S: Real>(v: &Sv<f64>) -> Sv<S> {
     }
 }
 
+/// An f64 inertia as one of another scalar type.
+#[inline(always)]
+fn lift_inertia<S: Real>(i: &Inertia<f64>) -> Inertia<S> {
+    Inertia {
+        mass: c(i.mass),
+        h: V3::from_f64(i.h.0),
+        io: M3::from_f64(i.io.0),
+    }
+}
+
+/// How a tangent along one q_k reaches joint j: not at all (j neither below nor
+/// above k), through the subtree sums only (j a strict ancestor of k: its own axis,
+/// motion and body do not move), or fully (j below k).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    None,
+    Ancestor,
+    Below,
+}
+
 /// Dot product in four independent partial sums (so that it vectorises).
 #[inline(always)]
 fn dot<S: Real, const N: usize>(a: &[S; N], b: &[S; N]) -> S {
@@ -382,8 +402,12 @@ struct Passes<S> {
     w: Vec<Sv<S>>,
     /// Body, then (after the backward pass) composite inertia of the subtree.
     inertia: Vec<Inertia<S>>,
-    /// The body inertias alone (kept for the qd columns of the Hessian).
+    /// The body inertias, forces, B11 and momenta alone (before the subtree sums),
+    /// kept for the qd columns of the Hessian and the restricted tangent passes.
     body: Vec<Inertia<S>>,
+    body_force: Vec<Sv<S>>,
+    body_b11: Vec<M3<S>>,
+    body_momentum: Vec<V3<S>>,
     /// Body, then subtree net force (inertial minus external).
     force: Vec<Sv<S>>,
     /// Body, then subtree sums of the non-zero blocks of the velocity-derivative
@@ -425,6 +449,9 @@ impl<S: Real> Passes<S> {
             w: vec![Sv::zero(); n],
             inertia: vec![Inertia::zero(); n],
             body: vec![Inertia::zero(); n],
+            body_force: vec![Sv::zero(); n],
+            body_b11: vec![M3::zero(); n],
+            body_momentum: vec![V3::zero(); n],
             force: vec![Sv::zero(); n],
             b11: vec![M3::zero(); n],
             momentum: vec![V3::zero(); n],
@@ -458,9 +485,10 @@ impl<S: Real> Passes<S> {
     }
 
     /// Forward and backward passes: tau and the per-joint coefficients. With `only` =
-    /// (related, real), the joints not marked related take the values of the f64
-    /// passes `real` at the same point instead (their derivatives vanish): for a
-    /// tangent along q_k, every joint but the subtree and the ancestors of k.
+    /// (reach, real), a tangent along q_k (see [`Reach`]) with the f64 passes `real`
+    /// at the same point: unreached joints take all their values from `real`, the
+    /// ancestors of k their per-body values (only their subtree sums change), and
+    /// the caller has set the world placements of the reached joints in `self.fk`.
     fn run(
         &mut self,
         model: &Model,
@@ -468,19 +496,39 @@ impl<S: Real> Passes<S> {
         qd: &[S],
         qdd: &[S],
         external: &[ExternalForce],
-        only: Option<(&[bool], &Passes<f64>)>,
+        only: Option<(&[Reach], &Passes<f64>)>,
     ) {
-        let related = |j: usize| only.is_none_or(|(r, _)| r[j]);
+        let related = |j: usize| only.is_none_or(|(r, _)| r[j] != Reach::None);
         let n = model.dof();
         assert!(
             q.len() == n && qd.len() == n && qdd.len() == n,
             "state vectors must have length {n}"
         );
-        forward_kinematics(model, &mut self.fk, q);
+        if only.is_none() {
+            forward_kinematics(model, &mut self.fk, q);
+        }
         let minus_g = -V3::<S>::from_f64(model.gravity);
         for (j, joint) in model.joints.iter().enumerate() {
-            if !related(j) {
-                continue;
+            if let Some((reach, real)) = only {
+                match reach[j] {
+                    Reach::None => continue,
+                    Reach::Ancestor => {
+                        self.s[j] = lift_sv(&real.s[j]);
+                        self.v[j] = lift_sv(&real.v[j]);
+                        self.a[j] = lift_sv(&real.a[j]);
+                        self.u[j] = lift_sv(&real.u[j]);
+                        self.w[j] = lift_sv(&real.w[j]);
+                        self.ext_p[j] = M3::zero();
+                        self.ext_f[j] = V3::zero();
+                        self.has_ext[j] = false;
+                        self.inertia[j] = lift_inertia(&real.body[j]);
+                        self.force[j] = lift_sv(&real.body_force[j]);
+                        self.b11[j] = M3::from_f64(real.body_b11[j].0);
+                        self.momentum[j] = V3::from_f64(real.body_momentum[j].0);
+                        continue;
+                    }
+                    Reach::Below => {}
+                }
             }
             let (z, o, vp, ap) = match joint.parent {
                 None => (
@@ -525,8 +573,11 @@ impl<S: Real> Passes<S> {
                 self.inertia[j] = Inertia::zero();
                 self.body[j] = Inertia::zero();
                 self.force[j] = Sv::zero();
+                self.body_force[j] = Sv::zero();
                 self.b11[j] = M3::zero();
+                self.body_b11[j] = M3::zero();
                 self.momentum[j] = V3::zero();
+                self.body_momentum[j] = V3::zero();
                 continue;
             }
             let rot = &self.fk.world_rotation[j];
@@ -544,9 +595,14 @@ impl<S: Real> Passes<S> {
             let h = com.scale(mass);
             let inertia = Inertia { mass, h, io };
             let hm = inertia.apply(&v);
-            self.force[j] = inertia.apply(&a) + v.cross_force(&hm);
-            self.b11[j] = inertia.b11(&v, &hm);
+            let force = inertia.apply(&a) + v.cross_force(&hm);
+            let b11 = inertia.b11(&v, &hm);
+            self.force[j] = force;
+            self.body_force[j] = force;
+            self.b11[j] = b11;
+            self.body_b11[j] = b11;
             self.momentum[j] = hm.lin;
+            self.body_momentum[j] = hm.lin;
             self.inertia[j] = inertia;
             self.body[j] = inertia;
         }
@@ -593,16 +649,12 @@ impl<S: Real> Passes<S> {
         } = self;
         for j in (0..n).rev() {
             let joint = &model.joints[j];
-            if let Some((_, real)) = only.filter(|(r, _)| !r[j]) {
+            if let Some((_, real)) = only.filter(|(r, _)| r[j] == Reach::None) {
                 // The whole subtree of j is unrelated: its sums come from `real`.
                 axes[j] = lift_sv(&real.s[j]);
                 us[j] = lift_sv(&real.u[j]);
                 ws[j] = lift_sv(&real.w[j]);
-                inertia[j] = Inertia {
-                    mass: c(real.inertia[j].mass),
-                    h: V3::from_f64(real.inertia[j].h.0),
-                    io: M3::from_f64(real.inertia[j].io.0),
-                };
+                inertia[j] = lift_inertia(&real.inertia[j]);
                 force[j] = lift_sv(&real.force[j]);
                 b11s[j] = M3::from_f64(real.b11[j].0);
                 momentum[j] = V3::from_f64(real.momentum[j].0);
@@ -856,7 +908,7 @@ struct TangentWorkspace {
     qd: Vec<Dual64>,
     qdd: Vec<Dual64>,
     out: Vec<Dual64>,
-    related: Vec<bool>,
+    reach: Vec<Reach>,
     linear: Linear,
     column: Vec<f64>,
     grad: Vec<f64>,
@@ -901,7 +953,7 @@ impl DerivativeWorkspace {
                     u: vec![Sv::zero(); n],
                     sum_beta: vec![V3::zero(); n],
                 },
-                related: vec![false; n],
+                reach: vec![Reach::None; n],
                 column: vec![0.0; n],
                 grad: vec![0.0; 3 * n],
             },
@@ -1098,15 +1150,43 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
     }
     ws.real.run(model, q, qd, qdd, external, None);
     for k in 0..n {
-        // A tangent along q_k reaches only the subtree and the ancestors of k.
+        // Parents precede children: j > k is below k if its parent is.
         for (j, joint) in model.joints.iter().enumerate() {
-            let below = j == k || (j > k && joint.parent.is_some_and(|p| t.related[p] && p >= k));
-            t.related[j] = below;
+            let below = j == k
+                || (j > k
+                    && joint
+                        .parent
+                        .is_some_and(|p| p >= k && t.reach[p] == Reach::Below));
+            t.reach[j] = if below { Reach::Below } else { Reach::None };
         }
         let mut a = model.joints[k].parent;
         while let Some(p) = a {
-            t.related[p] = true;
+            t.reach[p] = Reach::Ancestor;
             a = model.joints[p].parent;
+        }
+        // Frames below k turn rigidly with the twist S_k = (omega, nu): dR = [omega]x R,
+        // dt = omega x t + nu. No trigonometry, unlike forward kinematics.
+        let (omega, nu) = (ws.real.s[k].ang, ws.real.s[k].lin);
+        for (j, reach) in t.reach.iter().enumerate() {
+            if *reach == Reach::None {
+                continue;
+            }
+            let below = *reach == Reach::Below;
+            let (r, tr) = (
+                &ws.real.fk.world_rotation[j],
+                ws.real.fk.world_translation[j],
+            );
+            let dt = omega.cross(&tr) + nu;
+            let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
+            let rd = &mut t.passes.fk.world_rotation[j];
+            let td = &mut t.passes.fk.world_translation[j];
+            for i in 0..3 {
+                let tangent = |x: f64| if below { x } else { 0.0 };
+                for c in 0..3 {
+                    rd.0[i][c] = Dual64::new(r.0[i][c], tangent(cols[c].0[i]));
+                }
+                td.0[i] = Dual64::new(tr.0[i], tangent(dt.0[i]));
+            }
         }
         t.q[k].eps = 1.0;
         t.passes.run(
@@ -1115,7 +1195,7 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
             &t.qd,
             &t.qdd,
             external,
-            Some((&t.related, &ws.real)),
+            Some((&t.reach, &ws.real)),
         );
         t.passes.weighted_gradient(model, lambda, &mut t.out);
         t.q[k].eps = 0.0;
