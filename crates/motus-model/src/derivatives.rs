@@ -488,7 +488,8 @@ impl<S: Real> Passes<S> {
     /// (reach, real), a tangent along q_k (see [`Reach`]) with the f64 passes `real`
     /// at the same point: unreached joints take all their values from `real`, the
     /// ancestors of k their per-body values (only their subtree sums change), and
-    /// the caller has set the world placements of the reached joints in `self.fk`.
+    /// the caller has set the world placements of the reached joints in `self.fk` and
+    /// the body inertias of the joints below k in `self.body`.
     fn run(
         &mut self,
         model: &Model,
@@ -580,20 +581,24 @@ impl<S: Real> Passes<S> {
                 self.body_momentum[j] = V3::zero();
                 continue;
             }
-            let rot = &self.fk.world_rotation[j];
-            let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
-            let mass = c::<S>(link.mass);
-            // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
-            let mut io = congruence(rot, &M3::from_f64(link.inertia));
-            let cc = com.dot(&com);
-            for r in 0..3 {
-                io.0[r][r] += mass * cc;
-                for col in 0..3 {
-                    io.0[r][col] -= mass * com.0[r] * com.0[col];
+            let inertia = if only.is_some() {
+                self.body[j]
+            } else {
+                let rot = &self.fk.world_rotation[j];
+                let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
+                let mass = c::<S>(link.mass);
+                // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
+                let mut io = congruence(rot, &M3::from_f64(link.inertia));
+                let cc = com.dot(&com);
+                for r in 0..3 {
+                    io.0[r][r] += mass * cc;
+                    for col in 0..3 {
+                        io.0[r][col] -= mass * com.0[r] * com.0[col];
+                    }
                 }
-            }
-            let h = com.scale(mass);
-            let inertia = Inertia { mass, h, io };
+                let h = com.scale(mass);
+                Inertia { mass, h, io }
+            };
             let hm = inertia.apply(&v);
             let force = inertia.apply(&a) + v.cross_force(&hm);
             let b11 = inertia.b11(&v, &hm);
@@ -1178,6 +1183,26 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
             );
             let dt = omega.cross(&tr) + nu;
             let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
+            if below {
+                // dI = S_k x* I - I S_k x: dh = omega x h + m nu and
+                // d io = P + P^T - h nu^T - nu h^T + 2 (nu . h) 1 with P = [omega]x io.
+                let b = &ws.real.body[j];
+                let dh = omega.cross(&b.h) + nu.scale(b.mass);
+                let p = [0, 1, 2].map(|c| omega.cross(&b.io.col(c)));
+                let nh = 2.0 * nu.dot(&b.h);
+                let bd = &mut t.passes.body[j];
+                bd.mass = Dual64::from(b.mass);
+                for i in 0..3 {
+                    bd.h.0[i] = Dual64::new(b.h.0[i], dh.0[i]);
+                    for c in 0..3 {
+                        let mut d = p[c].0[i] + p[i].0[c] - b.h.0[i] * nu.0[c] - nu.0[i] * b.h.0[c];
+                        if i == c {
+                            d += nh;
+                        }
+                        bd.io.0[i][c] = Dual64::new(b.io.0[i][c], d);
+                    }
+                }
+            }
             let rd = &mut t.passes.fk.world_rotation[j];
             let td = &mut t.passes.fk.world_translation[j];
             for i in 0..3 {
