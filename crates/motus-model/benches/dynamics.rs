@@ -8,8 +8,9 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
-    inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_hessian,
-    inverse_dynamics_weighted_hessian_hyperdual, DerivativeWorkspace,
+    inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_gradient_hessian,
+    inverse_dynamics_weighted_hessian, inverse_dynamics_weighted_hessian_hyperdual,
+    DerivativeWorkspace,
 };
 use motus_model::dynamics::{forward_dynamics, forward_kinematics, inverse_dynamics, mass_matrix};
 use motus_model::{builtin, Data, Model};
@@ -103,6 +104,21 @@ fn bench_model(c: &mut Criterion, name: &str) {
                 &qdd,
                 &[],
                 &lambda,
+                &mut h,
+            )
+        })
+    });
+    group.bench_function("weighted gradient and Hessian", |b| {
+        b.iter(|| {
+            inverse_dynamics_weighted_gradient_hessian(
+                &model,
+                &mut ws,
+                black_box(&q),
+                &qd,
+                &qdd,
+                &[],
+                &lambda,
+                &mut g,
                 &mut h,
             )
         })

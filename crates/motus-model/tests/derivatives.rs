@@ -7,9 +7,10 @@ mod trees;
 
 use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
-    inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_hessian,
-    inverse_dynamics_weighted_hessian_hyperdual, point_jacobian_ad, point_weighted_hessian,
-    point_weighted_hessian_add, DerivativeWorkspace, InverseDynamicsDerivatives,
+    inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_gradient_hessian,
+    inverse_dynamics_weighted_hessian, inverse_dynamics_weighted_hessian_hyperdual,
+    point_jacobian_ad, point_weighted_hessian, point_weighted_hessian_add, DerivativeWorkspace,
+    InverseDynamicsDerivatives,
 };
 use motus_model::dynamics::{
     forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position,
@@ -216,6 +217,9 @@ fn no_allocation_once_the_workspace_exists() {
             inverse_dynamics_derivatives_ad(&model, ws, &q, &qd, &qdd, &ext);
             inverse_dynamics_weighted_gradient(&model, ws, &q, &qd, &qdd, &ext, &lambda, &mut g);
             inverse_dynamics_weighted_hessian(&model, ws, &q, &qd, &qdd, &ext, &lambda, &mut h);
+            inverse_dynamics_weighted_gradient_hessian(
+                &model, ws, &q, &qd, &qdd, &ext, &lambda, &mut g, &mut h,
+            );
             point_jacobian_ad(&model, ws, &q, link, &point, &mut jac);
             point_weighted_hessian(&model, ws, &q, link, &point, &[1.0, -1.0, 0.5], &mut ph);
         };
@@ -346,6 +350,48 @@ fn weighted_hessian_matches_finite_differences_and_hyper_duals_on_fixed_models()
     }
 }
 
+/// The gradient and Hessian of one `inverse_dynamics_weighted_gradient_hessian` call
+/// against the separate O(n) gradient and the hyper-dual reference Hessian.
+fn check_gradient_hessian(model: &Model, rng: &mut Rng, with_forces: bool) {
+    let n = model.dof();
+    let nv = 3 * n;
+    let (q, qd, qdd) = random_state(model, rng);
+    let ext = if with_forces {
+        random_forces(model, rng)
+    } else {
+        vec![]
+    };
+    let lambda = rng.vec(n, -1.0, 1.0);
+    let mut ws = DerivativeWorkspace::new(model);
+    let (mut g, mut h) = (vec![0.0; nv], vec![0.0; nv * nv]);
+    inverse_dynamics_weighted_gradient_hessian(
+        model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut g, &mut h,
+    );
+    let mut g_ref = vec![0.0; nv];
+    inverse_dynamics_weighted_gradient(model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut g_ref);
+    assert_eq!(g, g_ref, "{}: gradient", model.name);
+    let mut h_ref = vec![0.0; nv * nv];
+    inverse_dynamics_weighted_hessian_hyperdual(
+        model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut h_ref,
+    );
+    let tol = 1e-10 * (1.0 + max_abs(&h_ref));
+    assert_matrix_close("gradient-Hessian vs hyper-dual", model, &h, &h_ref, tol);
+    // The Hessian-only entry point gives the same matrix.
+    let mut h_only = vec![0.0; nv * nv];
+    inverse_dynamics_weighted_hessian(model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut h_only);
+    assert_eq!(h, h_only, "{}: Hessian", model.name);
+}
+
+#[test]
+fn weighted_gradient_hessian_matches_hyper_duals_on_fixed_models() {
+    let mut rng = Rng(11);
+    for model in fixed_models() {
+        for s in 0..2 {
+            check_gradient_hessian(&model, &mut rng, s == 1);
+        }
+    }
+}
+
 #[test]
 fn point_jacobian_and_hessians_match_ad_and_finite_differences() {
     let mut rng = Rng(4);
@@ -432,6 +478,12 @@ proptest! {
     fn first_derivatives_on_random_trees(model in any_tree(40), seed in any::<u64>()) {
         let mut rng = Rng(seed);
         check_first_derivatives(&model, &mut rng, seed % 2 == 0);
+    }
+
+    #[test]
+    fn weighted_gradient_hessian_on_random_trees(model in any_tree(16), seed in any::<u64>()) {
+        let mut rng = Rng(seed);
+        check_gradient_hessian(&model, &mut rng, seed % 2 == 0);
     }
 
     #[test]
