@@ -14,7 +14,8 @@
 //! * [`inverse_dynamics_weighted_gradient`]: lambda^T d tau/d(q, qd, qdd) in O(n),
 //!   without forming the matrices;
 //! * [`inverse_dynamics_weighted_hessian`]: the exact Hessian of lambda^T tau with
-//!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian);
+//!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian),
+//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it;
 //! * [`point_jacobian_ad`] (a check of the analytic
 //!   [`point_jacobian`]) and [`point_weighted_hessian`]
 //!   (second derivatives of w . x(q) for a point x fixed on a link, by dual numbers;
@@ -79,41 +80,61 @@
 //! then one short dot product per (joint, ancestor) pair: O(n d) for depth d. The
 //! weighted gradient replaces the pair loop by subtree sums of lambda_i I^c_i S_i
 //! (and of the two other row coefficients) and ancestor sums of lambda_i S_i: O(n).
-//! The code is generic over the scalar, so the weighted Hessian is forward-mode AD
-//! ([`Dual`], 8 directions per pass) of that O(n) gradient along the 2n directions
-//! (q, qd): 2n/8 passes. Its qdd columns follow by symmetry; the qd-qdd and qdd-qdd
-//! blocks are zero (tau is linear in qdd and M does not depend on qd).
+//!
+//! # Method: the weighted Hessian
+//!
+//! The passes are generic over the scalar, so the q columns of the Hessian of
+//! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
+//! g_qdd), one direction per pass in scalar [`Dual64`] (num-dual's `DualSVec64<8>`
+//! keeps its derivative in an `Option` of a matrix and costs about 20 f64 passes per
+//! chunk of 8 directions, a `Dual64` pass about 3); the rest needs no dual numbers:
+//!
+//! ```text
+//! H = [ H_qq    H_qqd    H_qqdd ]    H_qq, H_qdq, H_qddq:  d g / dq_k, one tangent pass each
+//!     [ .       H_qdqd   0      ]    H_qdqd: column k = g_qd(q, qd = e_k)  (g_qd is linear in qd)
+//!     [ .       0        0      ]    the rest by symmetry (tau is linear in qdd, M has no qd)
+//! ```
+//!
+//! A tangent along q_k turns the subtree of k rigidly with the twist S_k =
+//! (omega, nu): dR = [omega]x R, dt = omega x t + nu for its frames and
+//! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
+//! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
+//! their subtree sums change), and every other joint keeps everything: each tangent
+//! pass recomputes only the subtree and the ancestors of k. The qd columns need only
+//! the velocity terms (B, the momenta and u at v = S_k on the subtree of k). In all,
+//! n tangent passes and n velocity passes: O(n^2), the size of the result.
 //!
 //! # Measured cost
 //!
-//! `cargo bench -p motus-model --bench dynamics` on a 2-core Xeon VM shared with
-//! parallel builds (load 3 to 5): criterion medians, and for the upper body also the
-//! best of 30 repetitions in a quieter moment.
+//! `cargo bench -p motus-model --bench dynamics -- --warm-up-time 1 --measurement-time 3`
+//! on a 2-core Xeon VM shared with another job (load 2 to 3): criterion medians.
 //!
 //! ```text
-//!                                         upper_body (30 DOF)        two_link_arm
-//!                                         median      best           median
-//! forward kinematics                      0.78 us                    0.06 us
-//! RNEA                                    2.9 us      1.9 us         0.18 us
-//! CRBA                                    5.5 us      3.6 us         0.19 us
-//! forward dynamics                        13.4 us                    0.38 us
-//! RNEA + first derivatives (analytic)     10.6 us     6.6 us         0.46 us
-//! RNEA + first derivatives (Dual AD)      0.77 ms     0.48 ms        5.1 us
-//! weighted gradient (O(n))                5.3 us      3.4 us         0.36 us
-//! weighted Hessian (Dual over analytic)   1.6 ms      1.2 ms         16 us
-//! weighted Hessian (hyper-dual reference) 92 ms                      78 us
+//!                                               upper_body (30 DOF)   two_link_arm
+//! forward kinematics                            0.47 us               0.03 us
+//! RNEA                                          0.99 us               0.07 us
+//! CRBA                                          1.8 us                0.04 us
+//! forward dynamics                              4.7 us                0.12 us
+//! RNEA + first derivatives (analytic)           7.9 us                0.28 us
+//! RNEA + first derivatives (Dual AD)            0.20 ms               3.0 us
+//! weighted gradient (O(n))                      3.9 us                0.40 us
+//! weighted Hessian (tangents, as above)         0.22 ms               1.7 us
+//! weighted Hessian (before: DualSVec64<8> over
+//!   the gradient, 2n/8 passes; same day)        1.40 ms               12.6 us
+//! weighted Hessian (hyper-dual reference)       22 ms                 35 us
 //! ```
 //!
-//! The analytic first derivatives cost about 3.5 RNEAs; chunked dual numbers through
-//! the RNEA about 250 RNEAs (num-dual's per-operation overhead dominates; fat LTO with
-//! one codegen unit roughly halves it, and takes the Hessian to about 1 ms).
+//! The analytic first derivatives cost about 8 RNEAs; chunked dual numbers through
+//! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The
+//! weighted Hessian costs about 60 weighted gradients for n = 30.
 //!
 //! # Verification
 //!
 //! `tests/derivatives.rs`: the analytic derivatives against the AD reference (to
 //! rounding) and against central finite differences (tolerance from the step), the
 //! Hessian against finite differences of the exact gradient and against the
-//! hyper-dual reference, the point derivatives likewise, on every built-in model, the
+//! hyper-dual reference (also through the combined gradient and Hessian), the point
+//! derivatives likewise, on every built-in model, the
 //! 7-DOF reference chain and random trees of up to 40 joints.
 
 use crate::dynamics::{
