@@ -14,7 +14,8 @@
 //! * [`inverse_dynamics_weighted_gradient`]: lambda^T d tau/d(q, qd, qdd) in O(n),
 //!   without forming the matrices;
 //! * [`inverse_dynamics_weighted_hessian`]: the exact Hessian of lambda^T tau with
-//!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian);
+//!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian),
+//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it;
 //! * [`point_jacobian_ad`] (a check of the analytic
 //!   [`point_jacobian`]) and [`point_weighted_hessian`]
 //!   (second derivatives of w . x(q) for a point x fixed on a link, by dual numbers;
@@ -79,41 +80,61 @@
 //! then one short dot product per (joint, ancestor) pair: O(n d) for depth d. The
 //! weighted gradient replaces the pair loop by subtree sums of lambda_i I^c_i S_i
 //! (and of the two other row coefficients) and ancestor sums of lambda_i S_i: O(n).
-//! The code is generic over the scalar, so the weighted Hessian is forward-mode AD
-//! ([`Dual`], 8 directions per pass) of that O(n) gradient along the 2n directions
-//! (q, qd): 2n/8 passes. Its qdd columns follow by symmetry; the qd-qdd and qdd-qdd
-//! blocks are zero (tau is linear in qdd and M does not depend on qd).
+//!
+//! # Method: the weighted Hessian
+//!
+//! The passes are generic over the scalar, so the q columns of the Hessian of
+//! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
+//! g_qdd), one direction per pass in scalar [`Dual64`] (num-dual's `DualSVec64<8>`
+//! keeps its derivative in an `Option` of a matrix and costs about 20 f64 passes per
+//! chunk of 8 directions, a `Dual64` pass about 3); the rest needs no dual numbers:
+//!
+//! ```text
+//! H = [ H_qq    H_qqd    H_qqdd ]    H_qq, H_qdq, H_qddq:  d g / dq_k, one tangent pass each
+//!     [ .       H_qdqd   0      ]    H_qdqd: column k = g_qd(q, qd = e_k)  (g_qd is linear in qd)
+//!     [ .       0        0      ]    the rest by symmetry (tau is linear in qdd, M has no qd)
+//! ```
+//!
+//! A tangent along q_k turns the subtree of k rigidly with the twist S_k =
+//! (omega, nu): dR = [omega]x R, dt = omega x t + nu for its frames and
+//! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
+//! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
+//! their subtree sums change), and every other joint keeps everything: each tangent
+//! pass recomputes only the subtree and the ancestors of k. The qd columns need only
+//! the velocity terms (B, the momenta and u at v = S_k on the subtree of k). In all,
+//! n tangent passes and n velocity passes: O(n^2), the size of the result.
 //!
 //! # Measured cost
 //!
-//! `cargo bench -p motus-model --bench dynamics` on a 2-core Xeon VM shared with
-//! parallel builds (load 3 to 5): criterion medians, and for the upper body also the
-//! best of 30 repetitions in a quieter moment.
+//! `cargo bench -p motus-model --bench dynamics -- --warm-up-time 1 --measurement-time 3`
+//! on a 2-core Xeon VM shared with another job (load 2 to 3): criterion medians.
 //!
 //! ```text
-//!                                         upper_body (30 DOF)        two_link_arm
-//!                                         median      best           median
-//! forward kinematics                      0.78 us                    0.06 us
-//! RNEA                                    2.9 us      1.9 us         0.18 us
-//! CRBA                                    5.5 us      3.6 us         0.19 us
-//! forward dynamics                        13.4 us                    0.38 us
-//! RNEA + first derivatives (analytic)     10.6 us     6.6 us         0.46 us
-//! RNEA + first derivatives (Dual AD)      0.77 ms     0.48 ms        5.1 us
-//! weighted gradient (O(n))                5.3 us      3.4 us         0.36 us
-//! weighted Hessian (Dual over analytic)   1.6 ms      1.2 ms         16 us
-//! weighted Hessian (hyper-dual reference) 92 ms                      78 us
+//!                                               upper_body (30 DOF)   two_link_arm
+//! forward kinematics                            0.47 us               0.03 us
+//! RNEA                                          0.99 us               0.07 us
+//! CRBA                                          1.8 us                0.04 us
+//! forward dynamics                              4.7 us                0.12 us
+//! RNEA + first derivatives (analytic)           7.9 us                0.28 us
+//! RNEA + first derivatives (Dual AD)            0.20 ms               3.0 us
+//! weighted gradient (O(n))                      3.9 us                0.40 us
+//! weighted Hessian (tangents, as above)         0.22 ms               1.7 us
+//! weighted Hessian (before: DualSVec64<8> over
+//!   the gradient, 2n/8 passes; same day)        1.40 ms               12.6 us
+//! weighted Hessian (hyper-dual reference)       22 ms                 35 us
 //! ```
 //!
-//! The analytic first derivatives cost about 3.5 RNEAs; chunked dual numbers through
-//! the RNEA about 250 RNEAs (num-dual's per-operation overhead dominates; fat LTO with
-//! one codegen unit roughly halves it, and takes the Hessian to about 1 ms).
+//! The analytic first derivatives cost about 8 RNEAs; chunked dual numbers through
+//! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The
+//! weighted Hessian costs about 60 weighted gradients for n = 30.
 //!
 //! # Verification
 //!
 //! `tests/derivatives.rs`: the analytic derivatives against the AD reference (to
 //! rounding) and against central finite differences (tolerance from the step), the
 //! Hessian against finite differences of the exact gradient and against the
-//! hyper-dual reference, the point derivatives likewise, on every built-in model, the
+//! hyper-dual reference (also through the combined gradient and Hessian), the point
+//! derivatives likewise, on every built-in model, the
 //! 7-DOF reference chain and random trees of up to 40 joints.
 
 use crate::dynamics::{
@@ -123,7 +144,7 @@ use crate::dynamics::{
 use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
 use nalgebra::{Const, U1};
-use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
 /// Directions propagated per dual-number evaluation.
@@ -271,6 +292,32 @@ impl<S: Real> Inertia<S> {
             lin: m.lin.scale(self.mass) - self.h.cross(&m.ang),
         }
     }
+    /// The upper-left block of B = v x* I - I v x + (. x* I v) for the motion v, with
+    /// `hm` = I v: B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n
+    /// the angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
+    #[inline(always)]
+    fn b11(&self, v: &Sv<S>, hm: &Sv<S>) -> M3<S> {
+        let (io, h) = (&self.io, &self.h);
+        let (w, vl) = (&v.ang, &v.lin);
+        let cols = [
+            w.cross(&io.col(0)),
+            w.cross(&io.col(1)),
+            w.cross(&io.col(2)),
+        ];
+        let vh = vl.dot(h) * 2.0;
+        let n_x = M3::skew(&hm.ang);
+        let mut b11 = M3::zero();
+        for r in 0..3 {
+            for col in 0..3 {
+                b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
+                    - h.0[r] * vl.0[col]
+                    - vl.0[r] * h.0[col]
+                    - n_x.0[r][col];
+            }
+            b11.0[r][r] += vh;
+        }
+        b11
+    }
     #[inline(always)]
     fn add(&mut self, o: &Self) {
         self.mass += o.mass;
@@ -298,6 +345,35 @@ struct Packed<S> {
     alpha: [S; 6],
     d: [S; 6],
     dd: [S; 6],
+}
+
+/// An f64 spatial vector as one of another scalar type.
+#[inline(always)]
+fn lift_sv<S: Real>(v: &Sv<f64>) -> Sv<S> {
+    Sv {
+        ang: V3::from_f64(v.ang.0),
+        lin: V3::from_f64(v.lin.0),
+    }
+}
+
+/// An f64 inertia as one of another scalar type.
+#[inline(always)]
+fn lift_inertia<S: Real>(i: &Inertia<f64>) -> Inertia<S> {
+    Inertia {
+        mass: c(i.mass),
+        h: V3::from_f64(i.h.0),
+        io: M3::from_f64(i.io.0),
+    }
+}
+
+/// How a tangent along one q_k reaches joint j: not at all (j neither below nor
+/// above k), through the subtree sums only (j a strict ancestor of k: its own axis,
+/// motion and body do not move), or fully (j below k).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    None,
+    Ancestor,
+    Below,
 }
 
 /// Dot product in four independent partial sums (so that it vectorises).
@@ -347,6 +423,12 @@ struct Passes<S> {
     w: Vec<Sv<S>>,
     /// Body, then (after the backward pass) composite inertia of the subtree.
     inertia: Vec<Inertia<S>>,
+    /// The body inertias, forces, B11 and momenta alone (before the subtree sums),
+    /// kept for the qd columns of the Hessian and the restricted tangent passes.
+    body: Vec<Inertia<S>>,
+    body_force: Vec<Sv<S>>,
+    body_b11: Vec<M3<S>>,
+    body_momentum: Vec<V3<S>>,
     /// Body, then subtree net force (inertial minus external).
     force: Vec<Sv<S>>,
     /// Body, then subtree sums of the non-zero blocks of the velocity-derivative
@@ -387,6 +469,10 @@ impl<S: Real> Passes<S> {
             u: vec![Sv::zero(); n],
             w: vec![Sv::zero(); n],
             inertia: vec![Inertia::zero(); n],
+            body: vec![Inertia::zero(); n],
+            body_force: vec![Sv::zero(); n],
+            body_b11: vec![M3::zero(); n],
+            body_momentum: vec![V3::zero(); n],
             force: vec![Sv::zero(); n],
             b11: vec![M3::zero(); n],
             momentum: vec![V3::zero(); n],
@@ -419,16 +505,53 @@ impl<S: Real> Passes<S> {
         }
     }
 
-    /// Forward and backward passes: tau and the per-joint coefficients.
-    fn run(&mut self, model: &Model, q: &[S], qd: &[S], qdd: &[S], external: &[ExternalForce]) {
+    /// Forward and backward passes: tau and the per-joint coefficients. With `only` =
+    /// (reach, real), a tangent along q_k (see [`Reach`]) with the f64 passes `real`
+    /// at the same point: unreached joints take all their values from `real`, the
+    /// ancestors of k their per-body values (only their subtree sums change), and
+    /// the caller has set the world placements of the reached joints in `self.fk` and
+    /// the body inertias of the joints below k in `self.body`.
+    fn run(
+        &mut self,
+        model: &Model,
+        q: &[S],
+        qd: &[S],
+        qdd: &[S],
+        external: &[ExternalForce],
+        only: Option<(&[Reach], &Passes<f64>)>,
+    ) {
+        let related = |j: usize| only.is_none_or(|(r, _)| r[j] != Reach::None);
         let n = model.dof();
         assert!(
             q.len() == n && qd.len() == n && qdd.len() == n,
             "state vectors must have length {n}"
         );
-        forward_kinematics(model, &mut self.fk, q);
+        if only.is_none() {
+            forward_kinematics(model, &mut self.fk, q);
+        }
         let minus_g = -V3::<S>::from_f64(model.gravity);
         for (j, joint) in model.joints.iter().enumerate() {
+            if let Some((reach, real)) = only {
+                match reach[j] {
+                    Reach::None => continue,
+                    Reach::Ancestor => {
+                        self.s[j] = lift_sv(&real.s[j]);
+                        self.v[j] = lift_sv(&real.v[j]);
+                        self.a[j] = lift_sv(&real.a[j]);
+                        self.u[j] = lift_sv(&real.u[j]);
+                        self.w[j] = lift_sv(&real.w[j]);
+                        self.ext_p[j] = M3::zero();
+                        self.ext_f[j] = V3::zero();
+                        self.has_ext[j] = false;
+                        self.inertia[j] = lift_inertia(&real.body[j]);
+                        self.force[j] = lift_sv(&real.body_force[j]);
+                        self.b11[j] = M3::from_f64(real.body_b11[j].0);
+                        self.momentum[j] = V3::from_f64(real.body_momentum[j].0);
+                        continue;
+                    }
+                    Reach::Below => {}
+                }
+            }
             let (z, o, vp, ap) = match joint.parent {
                 None => (
                     V3::from_f64([0.0, 0.0, 1.0]),
@@ -470,53 +593,50 @@ impl<S: Real> Passes<S> {
             let link = &model.links[j];
             if link.mass == 0.0 && link.inertia == [[0.0; 3]; 3] {
                 self.inertia[j] = Inertia::zero();
+                self.body[j] = Inertia::zero();
                 self.force[j] = Sv::zero();
+                self.body_force[j] = Sv::zero();
                 self.b11[j] = M3::zero();
+                self.body_b11[j] = M3::zero();
                 self.momentum[j] = V3::zero();
+                self.body_momentum[j] = V3::zero();
                 continue;
             }
-            let rot = &self.fk.world_rotation[j];
-            let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
-            let mass = c::<S>(link.mass);
-            // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
-            let mut io = congruence(rot, &M3::from_f64(link.inertia));
-            let cc = com.dot(&com);
-            for r in 0..3 {
-                io.0[r][r] += mass * cc;
-                for col in 0..3 {
-                    io.0[r][col] -= mass * com.0[r] * com.0[col];
+            let inertia = if only.is_some() {
+                self.body[j]
+            } else {
+                let rot = &self.fk.world_rotation[j];
+                let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
+                let mass = c::<S>(link.mass);
+                // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
+                let mut io = congruence(rot, &M3::from_f64(link.inertia));
+                let cc = com.dot(&com);
+                for r in 0..3 {
+                    io.0[r][r] += mass * cc;
+                    for col in 0..3 {
+                        io.0[r][col] -= mass * com.0[r] * com.0[col];
+                    }
                 }
-            }
-            let h = com.scale(mass);
-            let inertia = Inertia { mass, h, io };
+                let h = com.scale(mass);
+                Inertia { mass, h, io }
+            };
             let hm = inertia.apply(&v);
-            self.force[j] = inertia.apply(&a) + v.cross_force(&hm);
-            // B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n the
-            // angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
-            let (w, vl) = (&v.ang, &v.lin);
-            let cols = [
-                w.cross(&io.col(0)),
-                w.cross(&io.col(1)),
-                w.cross(&io.col(2)),
-            ];
-            let vh = vl.dot(&h) * 2.0;
-            let n_x = M3::skew(&hm.ang);
-            let mut b11 = M3::zero();
-            for r in 0..3 {
-                for col in 0..3 {
-                    b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
-                        - h.0[r] * vl.0[col]
-                        - vl.0[r] * h.0[col]
-                        - n_x.0[r][col];
-                }
-                b11.0[r][r] += vh;
-            }
+            let force = inertia.apply(&a) + v.cross_force(&hm);
+            let b11 = inertia.b11(&v, &hm);
+            self.force[j] = force;
+            self.body_force[j] = force;
             self.b11[j] = b11;
+            self.body_b11[j] = b11;
             self.momentum[j] = hm.lin;
+            self.body_momentum[j] = hm.lin;
             self.inertia[j] = inertia;
+            self.body[j] = inertia;
         }
         for e in external {
             let k = e.link;
+            if !related(k) {
+                continue;
+            }
             let p = point_position(&self.fk, k, &e.point);
             let f = V3::<S>::from_f64(e.force);
             self.force[k] -= Sv {
@@ -555,33 +675,57 @@ impl<S: Real> Passes<S> {
         } = self;
         for j in (0..n).rev() {
             let joint = &model.joints[j];
-            let (s, u, f) = (&axes[j], &us[j], &force[j]);
-            tau[j] = s.dot(f);
-            if joint.stiffness != 0.0 {
-                tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
-            }
-            let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
-            alpha[j] = ic.apply(s);
-            beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
-            let b_u = Sv {
-                ang: b11.mul_vec(&u.ang),
-                lin: u.ang.cross(hf).scale(c(2.0)),
-            };
-            let b_s = Sv {
-                ang: b11.mul_vec(&s.ang),
-                lin: s.ang.cross(hf).scale(c(2.0)),
-            };
-            d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
-            dd[j] = b_s - ic.apply(u).scale(c(2.0));
-            if has_ext[j] {
-                let (ep, ef) = (&ext_p[j], &ext_f[j]);
-                gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
-                d[j] += Sv {
-                    ang: ep.mul_vec(&s.ang),
-                    lin: s.ang.cross(ef),
-                };
+            if let Some((_, real)) = only.filter(|(r, _)| r[j] == Reach::None) {
+                // The whole subtree of j is unrelated: its sums come from `real`.
+                axes[j] = lift_sv(&real.s[j]);
+                us[j] = lift_sv(&real.u[j]);
+                ws[j] = lift_sv(&real.w[j]);
+                inertia[j] = lift_inertia(&real.inertia[j]);
+                force[j] = lift_sv(&real.force[j]);
+                b11s[j] = M3::from_f64(real.b11[j].0);
+                momentum[j] = V3::from_f64(real.momentum[j].0);
+                ext_p[j] = M3::from_f64(real.ext_p[j].0);
+                ext_f[j] = V3::from_f64(real.ext_f[j].0);
+                has_ext[j] = real.has_ext[j];
+                alpha[j] = lift_sv(&real.alpha[j]);
+                beta[j] = V3::from_f64(real.beta[j].0);
+                gamma[j] = V3::from_f64(real.gamma[j].0);
+                d[j] = lift_sv(&real.d[j]);
+                dd[j] = lift_sv(&real.dd[j]);
+                tau[j] = c(real.tau[j]);
+                match joint.parent {
+                    Some(p) if related(p) => {}
+                    _ => continue,
+                }
             } else {
-                gamma[j] = V3::zero();
+                let (s, u, f) = (&axes[j], &us[j], &force[j]);
+                tau[j] = s.dot(f);
+                if joint.stiffness != 0.0 {
+                    tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+                }
+                let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
+                alpha[j] = ic.apply(s);
+                beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
+                let b_u = Sv {
+                    ang: b11.mul_vec(&u.ang),
+                    lin: u.ang.cross(hf).scale(c(2.0)),
+                };
+                let b_s = Sv {
+                    ang: b11.mul_vec(&s.ang),
+                    lin: s.ang.cross(hf).scale(c(2.0)),
+                };
+                d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
+                dd[j] = b_s - ic.apply(u).scale(c(2.0));
+                if has_ext[j] {
+                    let (ep, ef) = (&ext_p[j], &ext_f[j]);
+                    gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
+                    d[j] += Sv {
+                        ang: ep.mul_vec(&s.ang),
+                        lin: s.ang.cross(ef),
+                    };
+                } else {
+                    gamma[j] = V3::zero();
+                }
             }
             if let Some(p) = joint.parent {
                 // p < j: split the arrays to add child j into parent p in place.
@@ -702,6 +846,73 @@ impl<S: Real> Passes<S> {
     }
 }
 
+impl Passes<f64> {
+    /// Column k of the qd-qd block of the Hessian of lambda^T tau, written into `col`
+    /// (length n). lambda^T dtau/dqd is linear in qd (B, u and D' are linear in v, and
+    /// I^c S does not depend on it), so its derivative along qd_k is its value at qd =
+    /// e_k, where v_j = S_k on the subtree of k and 0 elsewhere: only the velocity
+    /// terms of the passes, from the inertias and axes of [`Self::run`] and the sums
+    /// of [`Self::weighted_gradient`] at the same q and lambda.
+    fn qd_column(
+        &self,
+        model: &Model,
+        k: usize,
+        lambda: &[f64],
+        lin: &mut Linear,
+        col: &mut [f64],
+    ) {
+        let n = model.dof();
+        let sk = self.s[k];
+        for (j, joint) in model.joints.iter().enumerate() {
+            let below = j == k || (j > k && joint.parent.is_some_and(|p| lin.below[p]));
+            lin.below[j] = below;
+            if below {
+                let body = &self.body[j];
+                let hm = body.apply(&sk);
+                lin.b11[j] = body.b11(&sk, &hm);
+                lin.momentum[j] = hm.lin;
+                lin.u[j] = if j == k {
+                    Sv::zero()
+                } else {
+                    self.s[j].cross_motion(&sk)
+                };
+            } else {
+                lin.b11[j] = M3::zero();
+                lin.momentum[j] = V3::zero();
+                lin.u[j] = Sv::zero();
+            }
+            lin.sum_beta[j] = V3::zero();
+        }
+        for j in (0..n).rev() {
+            let (s, u) = (&self.s[j], &lin.u[j]);
+            let (b11, hf) = (lin.b11[j], lin.momentum[j]);
+            let beta = b11.tr_mul_vec(&s.ang) - s.lin.cross(&hf).scale(2.0);
+            let b_s = Sv {
+                ang: b11.mul_vec(&s.ang),
+                lin: s.ang.cross(&hf).scale(2.0),
+            };
+            let dd = b_s - self.inertia[j].apply(u).scale(2.0);
+            let sb = lin.sum_beta[j] + beta.scale(lambda[j]);
+            col[j] = sb.dot(&s.ang) - self.sum_alpha[j].dot(u) * 2.0 + self.ancestors[j].dot(&dd);
+            if let Some(p) = model.joints[j].parent {
+                lin.sum_beta[p] += sb;
+                lin.b11[p] = lin.b11[p].add(&b11);
+                lin.momentum[p] += hf;
+            }
+        }
+    }
+}
+
+/// Scratch of [`Passes::qd_column`].
+#[derive(Debug, Clone)]
+struct Linear {
+    below: Vec<bool>,
+    b11: Vec<M3<f64>>,
+    momentum: Vec<V3<f64>>,
+    u: Vec<Sv<f64>>,
+    sum_beta: Vec<V3<f64>>,
+}
+
 // ---------------------------------------------------------------------------------
 // Workspace and public API.
 // ---------------------------------------------------------------------------------
@@ -715,6 +926,20 @@ struct HyperWorkspace {
     qdd: Vec<HyperDual>,
 }
 
+/// Workspace of the weighted Hessian: scalar tangents along one q_k at a time.
+#[derive(Debug, Clone)]
+struct TangentWorkspace {
+    passes: Passes<Dual64>,
+    q: Vec<Dual64>,
+    qd: Vec<Dual64>,
+    qdd: Vec<Dual64>,
+    out: Vec<Dual64>,
+    reach: Vec<Reach>,
+    linear: Linear,
+    column: Vec<f64>,
+    grad: Vec<f64>,
+}
+
 /// Everything the derivative functions need, preallocated for one model: no function
 /// of this module allocates after [`DerivativeWorkspace::new`] (except the reference
 /// [`inverse_dynamics_weighted_hessian_hyperdual`], once, on its first call).
@@ -723,7 +948,7 @@ struct HyperWorkspace {
 pub struct DerivativeWorkspace {
     n: usize,
     real: Passes<f64>,
-    dual: Passes<Dual>,
+    tangent: TangentWorkspace,
     result: InverseDynamicsDerivatives,
     data: Data<f64>,
     ad_data: Data<Dual>,
@@ -741,7 +966,23 @@ impl DerivativeWorkspace {
         Self {
             n,
             real: Passes::new(model),
-            dual: Passes::new(model),
+            tangent: TangentWorkspace {
+                passes: Passes::new(model),
+                q: vec![Dual64::from(0.0); n],
+                qd: vec![Dual64::from(0.0); n],
+                qdd: vec![Dual64::from(0.0); n],
+                out: vec![Dual64::from(0.0); 3 * n],
+                linear: Linear {
+                    below: vec![false; n],
+                    b11: vec![M3::zero(); n],
+                    momentum: vec![V3::zero(); n],
+                    u: vec![Sv::zero(); n],
+                    sum_beta: vec![V3::zero(); n],
+                },
+                reach: vec![Reach::None; n],
+                column: vec![0.0; n],
+                grad: vec![0.0; 3 * n],
+            },
             result: InverseDynamicsDerivatives::new(n),
             data: Data::new(model),
             ad_data: Data::new(model),
@@ -795,7 +1036,7 @@ pub fn inverse_dynamics_derivatives<'a>(
     qdd: &[f64],
     external: &[ExternalForce],
 ) -> &'a InverseDynamicsDerivatives {
-    ws.real.run(model, q, qd, qdd, external);
+    ws.real.run(model, q, qd, qdd, external, None);
     let r = &mut ws.result;
     r.tau.copy_from_slice(&ws.real.tau);
     ws.real
@@ -869,18 +1110,14 @@ pub fn inverse_dynamics_weighted_gradient(
     out: &mut [f64],
 ) {
     assert_eq!(out.len(), 3 * ws.n, "out must have length 3n");
-    ws.real.run(model, q, qd, qdd, external);
+    ws.real.run(model, q, qd, qdd, external, None);
     ws.real.weighted_gradient(model, lambda, out);
 }
 
 /// The exact Hessian of lambda^T tau(q, qd, qdd) with respect to x = (q, qd, qdd):
 /// `out` is 3n x 3n, row-major, symmetric. The qdd-qdd and qd-qdd blocks are zero
-/// (tau is linear in qdd and M does not depend on qd).
-///
-/// Method: forward-mode differentiation ([`Dual`], `CHUNK` directions per pass) of
-/// the O(n) analytic weighted gradient ([`inverse_dynamics_weighted_gradient`]) along
-/// the 2n directions (q, qd); the qdd columns follow by symmetry. Each block of the
-/// result is then symmetrised (the two mixed partials agree to rounding).
+/// (tau is linear in qdd and M does not depend on qd). See
+/// [`inverse_dynamics_weighted_gradient_hessian`] for the method.
 #[allow(clippy::too_many_arguments)]
 pub fn inverse_dynamics_weighted_hessian(
     model: &Model,
@@ -892,42 +1129,150 @@ pub fn inverse_dynamics_weighted_hessian(
     lambda: &[f64],
     out: &mut [f64],
 ) {
+    let mut grad = std::mem::take(&mut ws.tangent.grad);
+    inverse_dynamics_weighted_gradient_hessian(
+        model, ws, q, qd, qdd, external, lambda, &mut grad, out,
+    );
+    ws.tangent.grad = grad;
+}
+
+/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n) and the exact
+/// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
+/// qdd) together.
+///
+/// Method: the columns of q_k are a forward-mode derivative ([`Dual64`], one direction
+/// per pass) of the O(n) analytic weighted gradient; the qd-qd block follows from the
+/// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
+/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
+/// blocks are then symmetrised (the two mixed partials agree to rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_gradient_hessian(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    grad: &mut [f64],
+    out: &mut [f64],
+) {
     let n = ws.n;
     let nv = 3 * n;
     assert!(
         q.len() == n && qd.len() == n && qdd.len() == n,
         "state vectors must have length {n}"
     );
+    assert_eq!(lambda.len(), n, "lambda must have length {n}");
+    assert_eq!(grad.len(), nv, "grad must have length 3n");
     assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
-    for start in (0..2 * n).step_by(CHUNK) {
-        for i in 0..n {
-            ws.ad_q[i] = seed(q[i], i, start);
-            ws.ad_qd[i] = seed(qd[i], n + i, start);
-            ws.ad_qdd[i] = Dual::from(qdd[i]);
+    let t = &mut ws.tangent;
+    // A scalar dual number carries no Option and no per-chunk matrix, unlike
+    // DualSVec64: cheaper per direction than 8 directions at once.
+    for i in 0..n {
+        t.q[i] = Dual64::from(q[i]);
+        t.qd[i] = Dual64::from(qd[i]);
+        t.qdd[i] = Dual64::from(qdd[i]);
+    }
+    ws.real.run(model, q, qd, qdd, external, None);
+    for k in 0..n {
+        // Parents precede children: j > k is below k if its parent is.
+        for (j, joint) in model.joints.iter().enumerate() {
+            let below = j == k
+                || (j > k
+                    && joint
+                        .parent
+                        .is_some_and(|p| p >= k && t.reach[p] == Reach::Below));
+            t.reach[j] = if below { Reach::Below } else { Reach::None };
         }
-        ws.dual
-            .run(model, &ws.ad_q, &ws.ad_qd, &ws.ad_qdd, external);
-        ws.dual.weighted_gradient(model, lambda, &mut ws.ad_out);
-        let end = (start + CHUNK).min(2 * n);
-        for (r, g) in ws.ad_out.iter().enumerate() {
-            for col in start..end {
-                out[r * nv + col] = eps(g, col - start);
+        let mut a = model.joints[k].parent;
+        while let Some(p) = a {
+            t.reach[p] = Reach::Ancestor;
+            a = model.joints[p].parent;
+        }
+        // Frames below k turn rigidly with the twist S_k = (omega, nu): dR = [omega]x R,
+        // dt = omega x t + nu. No trigonometry, unlike forward kinematics.
+        let (omega, nu) = (ws.real.s[k].ang, ws.real.s[k].lin);
+        for (j, reach) in t.reach.iter().enumerate() {
+            if *reach == Reach::None {
+                continue;
+            }
+            let below = *reach == Reach::Below;
+            let (r, tr) = (
+                &ws.real.fk.world_rotation[j],
+                ws.real.fk.world_translation[j],
+            );
+            let dt = omega.cross(&tr) + nu;
+            let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
+            if below {
+                // dI = S_k x* I - I S_k x: dh = omega x h + m nu and
+                // d io = P + P^T - h nu^T - nu h^T + 2 (nu . h) 1 with P = [omega]x io.
+                let b = &ws.real.body[j];
+                let dh = omega.cross(&b.h) + nu.scale(b.mass);
+                let p = [0, 1, 2].map(|c| omega.cross(&b.io.col(c)));
+                let nh = 2.0 * nu.dot(&b.h);
+                let bd = &mut t.passes.body[j];
+                bd.mass = Dual64::from(b.mass);
+                for i in 0..3 {
+                    bd.h.0[i] = Dual64::new(b.h.0[i], dh.0[i]);
+                    for c in 0..3 {
+                        let mut d = p[c].0[i] + p[i].0[c] - b.h.0[i] * nu.0[c] - nu.0[i] * b.h.0[c];
+                        if i == c {
+                            d += nh;
+                        }
+                        bd.io.0[i][c] = Dual64::new(b.io.0[i][c], d);
+                    }
+                }
+            }
+            let rd = &mut t.passes.fk.world_rotation[j];
+            let td = &mut t.passes.fk.world_translation[j];
+            for i in 0..3 {
+                let tangent = |x: f64| if below { x } else { 0.0 };
+                for c in 0..3 {
+                    rd.0[i][c] = Dual64::new(r.0[i][c], tangent(cols[c].0[i]));
+                }
+                td.0[i] = Dual64::new(tr.0[i], tangent(dt.0[i]));
             }
         }
-    }
-    let nd = 2 * n;
-    for r in 0..nd {
-        for col in r + 1..nd {
-            let v = 0.5 * (out[r * nv + col] + out[col * nv + r]);
-            out[r * nv + col] = v;
-            out[col * nv + r] = v;
+        t.q[k].eps = 1.0;
+        t.passes.run(
+            model,
+            &t.q,
+            &t.qd,
+            &t.qdd,
+            external,
+            Some((&t.reach, &ws.real)),
+        );
+        t.passes.weighted_gradient(model, lambda, &mut t.out);
+        t.q[k].eps = 0.0;
+        for (r, g) in t.out.iter().enumerate() {
+            out[r * nv + k] = g.eps;
         }
-        for l in nd..nv {
+    }
+    ws.real.weighted_gradient(model, lambda, grad);
+    for k in 0..n {
+        ws.real
+            .qd_column(model, k, lambda, &mut t.linear, &mut t.column);
+        for (r, h) in t.column.iter().enumerate() {
+            out[(n + r) * nv + n + k] = *h;
+        }
+    }
+    for r in 0..n {
+        for col in r + 1..n {
+            for b in [0, n] {
+                let (i, j) = (b + r, b + col);
+                let v = 0.5 * (out[i * nv + j] + out[j * nv + i]);
+                out[i * nv + j] = v;
+                out[j * nv + i] = v;
+            }
+        }
+        for l in n..nv {
             out[r * nv + l] = out[l * nv + r];
         }
     }
-    for r in nd..nv {
-        out[r * nv + nd..r * nv + nv]
+    for r in n..nv {
+        let zero_from = if r < 2 * n { 2 * n } else { n };
+        out[r * nv + zero_from..r * nv + nv]
             .iter_mut()
             .for_each(|v| *v = 0.0);
     }
