@@ -18,6 +18,8 @@
 
 use crate::blocks::{discomfort, PointBlock, DISCOMFORT_G};
 use crate::task::Term;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace,
 };
@@ -56,6 +58,9 @@ pub struct FastWork {
     hw: Vec<f64>,
     mu: Vec<f64>,
     tau: Vec<f64>,
+    /// diag(f) dtau, and H_w A (width x local variables).
+    scaled: Vec<f64>,
+    hwa: Vec<f64>,
 }
 
 impl FastWork {
@@ -73,6 +78,8 @@ impl FastWork {
             hw: vec![],
             mu: vec![],
             tau: vec![],
+            scaled: vec![],
+            hwa: vec![],
         }
     }
 }
@@ -344,18 +351,22 @@ impl FastPlan {
                         }
                     }
                     None => {
-                        for j in 0..n {
-                            let f = obj_scale_t * 2.0 * we * s2[j];
-                            for a in 0..wd {
-                                let da = fw.dtau[j * wd + a];
-                                if da == 0.0 {
-                                    continue;
-                                }
-                                for b in 0..wd {
-                                    fw.hw[a * wd + b] += f * da * fw.dtau[j * wd + b];
-                                }
-                            }
-                        }
+                        // The Gauss-Newton part dtau^T diag(f) dtau, as one product.
+                        fw.scaled.clear();
+                        fw.scaled
+                            .extend(fw.dtau.chunks_exact(wd).enumerate().flat_map(|(j, row)| {
+                                let f = obj_scale_t * 2.0 * we * s2[j];
+                                row.iter().map(move |d| f * d)
+                            }));
+                        // Row-major n x wd is column-major wd x n: dtau^T.
+                        matmul(
+                            MatMut::from_column_major_slice_mut(&mut fw.hw, wd, wd),
+                            Accum::Add,
+                            MatRef::from_column_major_slice(&fw.dtau, wd, n),
+                            MatRef::from_column_major_slice(&fw.scaled, wd, n).transpose(),
+                            1.0,
+                            Par::Seq,
+                        );
                     }
                 }
             }
@@ -379,20 +390,28 @@ impl FastPlan {
             }
             fw.gz = grad;
         }
-        // H_x = A^T H_w A, lower triangle packed.
-        for a in 0..wd {
-            for b in 0..wd {
+        // H_x = A^T (H_w A), lower triangle packed: H_w A first (wd x ni, each form a
+        // few terms), then each row m of H_x from the w entries whose forms hold m.
+        let ni = block.inputs;
+        fw.hwa.clear();
+        fw.hwa.resize(wd * ni, 0.0);
+        for (a, row) in fw.hwa.chunks_exact_mut(ni).enumerate() {
+            for (b, form) in self.forms.iter().enumerate() {
                 let h = fw.hw[a * wd + b];
-                if h == 0.0 {
-                    continue;
-                }
-                for &(m, ca) in &self.forms[a] {
-                    for &(k, cb) in &self.forms[b] {
-                        if k <= m {
-                            hess[m * (m + 1) / 2 + k] += h * ca * cb;
-                        }
+                if h != 0.0 {
+                    for &(k, cb) in form {
+                        row[k] += h * cb;
                     }
                 }
+            }
+        }
+        for (a, form) in self.forms.iter().enumerate() {
+            let row = &fw.hwa[a * ni..(a + 1) * ni];
+            for &(m, ca) in form {
+                let out = &mut hess[m * (m + 1) / 2..][..=m];
+                out.iter_mut()
+                    .zip(&row[..=m])
+                    .for_each(|(o, &t)| *o += ca * t);
             }
         }
     }
