@@ -389,39 +389,31 @@ fn analyse(dim: usize, rows: &[usize], cols: &[usize]) -> Option<Condensed> {
     })
 }
 
-/// Replaces the lower triangle of S (column-major, n x n) by D S D, D diagonal and
-/// positive, so that every row's largest entry is close to 1 (a few sweeps of Ruiz's
-/// infinity-norm equilibration). Congruence keeps the inertia, and pivots of the
-/// equilibrated matrix can be judged against one absolute threshold.
+/// Replaces the lower triangle of S (column-major, n x n) by D S D with
+/// D_i = 1 / sqrt(max_j |S_ij|) (one sweep of Ruiz's infinity-norm equilibration):
+/// |S_ij| is at most the smaller of the two rows' maxima, so every entry of D S D is at
+/// most 1. Congruence keeps the inertia, and pivots of the equilibrated matrix can be
+/// judged against one absolute threshold.
 fn equilibrate(s: &mut [f64], n: usize, d: &mut [f64]) {
-    d.iter_mut().for_each(|v| *v = 1.0);
-    let mut row_max = vec![0.0f64; n];
-    for _ in 0..3 {
-        row_max.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..n {
-            for i in j..n {
-                let v = s[j * n + i].abs();
-                row_max[i] = row_max[i].max(v);
-                row_max[j] = row_max[j].max(v);
-            }
+    d.iter_mut().for_each(|v| *v = 0.0);
+    for j in 0..n {
+        for i in j..n {
+            let v = s[j * n + i].abs();
+            d[i] = d[i].max(v);
+            d[j] = d[j].max(v);
         }
-        let step: Vec<f64> = row_max
-            .iter()
-            .map(|&m| {
-                if m > 0.0 && m.is_finite() {
-                    1.0 / m.sqrt()
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        for j in 0..n {
-            for i in j..n {
-                s[j * n + i] *= step[i] * step[j];
-            }
-        }
-        for (dv, st) in d.iter_mut().zip(&step) {
-            *dv *= st;
+    }
+    for v in d.iter_mut() {
+        *v = if *v > 0.0 && v.is_finite() {
+            1.0 / v.sqrt()
+        } else {
+            1.0
+        };
+    }
+    for j in 0..n {
+        let dj = d[j];
+        for (entry, di) in s[j * n + j..(j + 1) * n].iter_mut().zip(&d[j..]) {
+            *entry *= di * dj;
         }
     }
 }
