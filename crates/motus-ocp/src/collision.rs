@@ -217,14 +217,20 @@ pub fn smooth_length<S: Real>(v: V3<S>) -> S {
 /// Distance from `p` to the segment `a b`: `|p - (a + t (b - a))|_eps` with
 /// `t = clamp((p - a).(b - a) / |b - a|^2, 0, 1)` (`t = 0` for a zero-length segment).
 pub fn point_segment_distance<S: Real>(p: V3<S>, a: V3<S>, b: V3<S>) -> S {
+    let t = point_segment_closest(p, a, b);
+    smooth_length(p - (a + (b - a).scale(t)))
+}
+
+/// The parameter `t` of the point of segment `a b` closest to `p` (see
+/// [`point_segment_distance`]).
+pub fn point_segment_closest<S: Real>(p: V3<S>, a: V3<S>, b: V3<S>) -> S {
     let d = b - a;
     let dd = d.norm_squared();
-    let t = if dd.re() <= ZERO_LENGTH_SQ {
+    if dd.re() <= ZERO_LENGTH_SQ {
         S::zero()
     } else {
         clamp01((p - a).dot(&d) / dd)
-    };
-    smooth_length(p - (a + d.scale(t)))
+    }
 }
 
 /// Parameters `(s, t)` of a closest pair `p1 + s (q1 - p1)`, `p2 + t (q2 - p2)` of two

@@ -127,6 +127,8 @@ pub struct CondensedKkt {
     values: Vec<f64>,
     negative: Index,
     singular: bool,
+    /// Whether the condensed factor holds the current values (a back-solve needs one).
+    factored: bool,
     /// Set when the system moved to FERAL since the last factor: FERAL must factor
     /// before it can solve.
     refactor: bool,
@@ -149,6 +151,7 @@ impl CondensedKkt {
             values: Vec::new(),
             negative: 0,
             singular: false,
+            factored: false,
             refactor: false,
         }
     }
@@ -653,6 +656,7 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
         self.cols = ja.to_vec();
         self.values = vec![0.0; nnz];
         self.refactor = false;
+        self.factored = false;
         match analyse(dim, &rows, &cols) {
             Some(c) => {
                 self.mode = Mode::Condensed(Box::new(c));
@@ -699,7 +703,7 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
             }
             Mode::Condensed(c) => c,
         };
-        if new_matrix {
+        if new_matrix || !self.factored {
             let Some((negative, zero)) = condensed.factor(&self.values) else {
                 // A pair block is singular at these values: factor the whole system.
                 if self.move_to_sparse() != ESymSolverStatus::Success {
@@ -718,6 +722,7 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
             };
             self.negative = Index::try_from(negative).unwrap_or(Index::MAX);
             self.singular = zero > 0;
+            self.factored = true;
             if self.singular {
                 return ESymSolverStatus::Singular;
             }
