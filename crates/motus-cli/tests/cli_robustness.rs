@@ -555,3 +555,37 @@ fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_i
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+#[test]
+fn the_linear_solver_flag_selects_the_kkt_factor_and_both_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = repo("examples/arm/case1.toml");
+    let solve = |factor: &str| {
+        let out = dir.path().join(factor);
+        let o = run(&[
+            "solve",
+            task.to_str().unwrap(),
+            "--intervals",
+            "20",
+            "--linear-solver",
+            factor,
+            "--quiet",
+            "--output",
+            out.to_str().unwrap(),
+        ]);
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let text = std::fs::read_to_string(out.join("result.json")).unwrap();
+        let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+        (
+            r["final_time"].as_f64().unwrap(),
+            r["iterations"].as_u64().unwrap(),
+        )
+    };
+    let (auto, sparse) = (solve("auto"), solve("sparse"));
+    assert_eq!(auto.1, sparse.1);
+    assert!((auto.0 - sparse.0).abs() < 1e-9, "{auto:?} vs {sparse:?}");
+    let o = run(&["solve", task.to_str().unwrap(), "--linear-solver", "dense"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--linear-solver"), "{}", stderr(&o));
+}
