@@ -72,6 +72,8 @@ struct Pair {
 
 /// The structure found by [`analyse`] and the numeric work space.
 struct Condensed {
+    /// Order of K.
+    dim: usize,
     /// Kept unknowns, in the order of S's rows.
     kept: Vec<usize>,
     pairs: Vec<Pair>,
@@ -102,6 +104,11 @@ struct Condensed {
     group_u: Vec<f64>,
     group_wu: Vec<f64>,
     group_product: Vec<f64>,
+    /// The last factor: whether there is one, its negative eigenvalues, and whether it
+    /// had a zero pivot.
+    factored: bool,
+    negative: Index,
+    singular: bool,
 }
 
 /// Groups of at least this many pairs over at least this many kept unknowns take the
@@ -125,10 +132,6 @@ pub struct CondensedKkt {
     rows: Vec<Index>,
     cols: Vec<Index>,
     values: Vec<f64>,
-    negative: Index,
-    singular: bool,
-    /// Whether the condensed factor holds the current values (a back-solve needs one).
-    factored: bool,
     /// Set when the system moved to FERAL since the last factor: FERAL must factor
     /// before it can solve.
     refactor: bool,
@@ -149,9 +152,6 @@ impl CondensedKkt {
             rows: Vec::new(),
             cols: Vec::new(),
             values: Vec::new(),
-            negative: 0,
-            singular: false,
-            factored: false,
             refactor: false,
         }
     }
@@ -173,6 +173,7 @@ impl CondensedKkt {
             self.sparse.values_array_mut().copy_from_slice(&self.values);
         }
         self.mode = Mode::Sparse;
+        self.refactor = true;
         status
     }
 }
@@ -367,6 +368,7 @@ fn analyse(dim: usize, rows: &[usize], cols: &[usize]) -> Option<Condensed> {
         lblt::factor::cholesky_in_place_scratch::<usize, f64>(nr, Par::Seq, Default::default());
     let solve_req = lblt::solve::solve_in_place_scratch::<usize, f64>(nr, 1, Par::Seq);
     Some(Condensed {
+        dim,
         coupling: vec![0.0; coupling_at.len()],
         coupling_at,
         blocks: vec![[0.0; 3]; pairs.len()],
@@ -375,6 +377,9 @@ fn analyse(dim: usize, rows: &[usize], cols: &[usize]) -> Option<Condensed> {
         group_u: vec![0.0; widest_u],
         group_wu: vec![0.0; widest_u],
         group_product: vec![0.0; widest_product],
+        factored: false,
+        negative: 0,
+        singular: false,
         single_diag: vec![0.0; singles.len()],
         schur: vec![0.0; nr * nr],
         scaling: vec![1.0; nr],
@@ -563,6 +568,42 @@ impl Condensed {
         }
     }
 
+    /// Factors (when `new_matrix` or there is no factor yet) and solves the packed
+    /// right-hand sides in place; `expected` is the inertia pounce asks for. None when a
+    /// pair's block is singular and the whole system must go to the sparse factor.
+    fn multi_solve(
+        &mut self,
+        values: &[f64],
+        new_matrix: bool,
+        nrhs: Index,
+        rhs: &mut [f64],
+        expected: Option<Index>,
+    ) -> Option<ESymSolverStatus> {
+        if new_matrix || !self.factored {
+            let (negative, zero) = self.factor(values)?;
+            self.negative = Index::try_from(negative).unwrap_or(Index::MAX);
+            self.singular = zero > 0;
+            self.factored = true;
+            if self.singular {
+                return Some(ESymSolverStatus::Singular);
+            }
+            if expected.is_some_and(|e| e != self.negative) {
+                return Some(ESymSolverStatus::WrongInertia);
+            }
+        } else if self.singular {
+            return Some(ESymSolverStatus::Singular);
+        }
+        let dim = self.dim;
+        let nrhs = usize::try_from(nrhs).unwrap_or(0);
+        if rhs.len() < nrhs * dim {
+            return Some(ESymSolverStatus::FatalError);
+        }
+        for column in rhs.chunks_exact_mut(dim).take(nrhs) {
+            self.solve(column);
+        }
+        Some(ESymSolverStatus::Success)
+    }
+
     /// Solves K x = r in place for one right-hand side.
     fn solve(&mut self, r: &mut [f64]) {
         let nr = self.kept.len();
@@ -656,7 +697,6 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
         self.cols = ja.to_vec();
         self.values = vec![0.0; nnz];
         self.refactor = false;
-        self.factored = false;
         match analyse(dim, &rows, &cols) {
             Some(c) => {
                 self.mode = Mode::Condensed(Box::new(c));
@@ -687,11 +727,21 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
         check_neg_evals: bool,
         number_of_neg_evals: Index,
     ) -> ESymSolverStatus {
-        let refactor = std::mem::take(&mut self.refactor);
-        let condensed = match &mut self.mode {
-            Mode::Empty => return ESymSolverStatus::FatalError,
+        if let Mode::Condensed(c) = &mut self.mode {
+            let expected = check_neg_evals.then_some(number_of_neg_evals);
+            if let Some(status) = c.multi_solve(&self.values, new_matrix, nrhs, rhs_vals, expected)
+            {
+                return status;
+            }
+            // A pair block is singular at these values: factor the whole system.
+            if self.move_to_sparse() != ESymSolverStatus::Success {
+                return ESymSolverStatus::FatalError;
+            }
+        }
+        match self.mode {
             Mode::Sparse => {
-                return self.sparse.multi_solve(
+                let refactor = std::mem::take(&mut self.refactor);
+                self.sparse.multi_solve(
                     new_matrix || refactor,
                     ia,
                     ja,
@@ -699,54 +749,17 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
                     rhs_vals,
                     check_neg_evals,
                     number_of_neg_evals,
-                );
+                )
             }
-            Mode::Condensed(c) => c,
-        };
-        if new_matrix || !self.factored {
-            let Some((negative, zero)) = condensed.factor(&self.values) else {
-                // A pair block is singular at these values: factor the whole system.
-                if self.move_to_sparse() != ESymSolverStatus::Success {
-                    return ESymSolverStatus::FatalError;
-                }
-                self.refactor = true;
-                return self.multi_solve(
-                    new_matrix,
-                    ia,
-                    ja,
-                    nrhs,
-                    rhs_vals,
-                    check_neg_evals,
-                    number_of_neg_evals,
-                );
-            };
-            self.negative = Index::try_from(negative).unwrap_or(Index::MAX);
-            self.singular = zero > 0;
-            self.factored = true;
-            if self.singular {
-                return ESymSolverStatus::Singular;
-            }
-            if check_neg_evals && self.negative != number_of_neg_evals {
-                return ESymSolverStatus::WrongInertia;
-            }
-        } else if self.singular {
-            return ESymSolverStatus::Singular;
+            _ => ESymSolverStatus::FatalError,
         }
-        let dim = self.dim;
-        let nrhs = usize::try_from(nrhs).unwrap_or(0);
-        if rhs_vals.len() < nrhs * dim {
-            return ESymSolverStatus::FatalError;
-        }
-        for column in rhs_vals.chunks_exact_mut(dim).take(nrhs) {
-            condensed.solve(column);
-        }
-        ESymSolverStatus::Success
     }
 
     fn number_of_neg_evals(&self) -> Index {
         match self.mode {
             Mode::Sparse => self.sparse.number_of_neg_evals(),
-            _ => self.negative,
+            Mode::Condensed(ref c) => c.negative,
+            Mode::Empty => 0,
         }
     }
 
@@ -754,11 +767,7 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
         match self.mode {
             Mode::Condensed(_) => {
                 // Pivoted sparse factoring of the whole system is the more accurate rung.
-                if self.move_to_sparse() != ESymSolverStatus::Success {
-                    return false;
-                }
-                self.refactor = true;
-                true
+                self.move_to_sparse() == ESymSolverStatus::Success
             }
             Mode::Sparse => self.sparse.increase_quality(),
             Mode::Empty => false,
@@ -772,7 +781,8 @@ impl SparseSymLinearSolverInterface for CondensedKkt {
     fn singularity_certified(&self) -> bool {
         match self.mode {
             Mode::Sparse => self.sparse.singularity_certified(),
-            _ => self.singular,
+            Mode::Condensed(ref c) => c.singular,
+            Mode::Empty => false,
         }
     }
 

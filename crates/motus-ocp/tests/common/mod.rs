@@ -68,8 +68,14 @@ pub fn pairs() -> Vec<(Formulation, DiscretizationKind)> {
 /// Writes `model_toml` as `model_file` into a fresh temporary directory and builds the
 /// task `task_toml` (which refers to the model by that file name) from there.
 pub fn problem_with_model_file(model_file: &str, model_toml: &str, task_toml: &str) -> Problem {
-    let dir =
-        std::env::temp_dir().join(format!("motus-test-{}-{}", std::process::id(), model_file));
+    // One directory per call: tests run in parallel threads of one process, and two
+    // writing the same file let one read it half-written.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!(
+        "motus-test-{}-{call}-{model_file}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join(model_file), model_toml).unwrap();
     let spec: motus_ocp::TaskSpec = toml::from_str(task_toml).unwrap();
