@@ -57,13 +57,17 @@
 //! assert_eq!(iterations, solution.iterations);
 //! ```
 
+pub mod auto;
 pub mod check;
 pub mod condensed;
+pub mod ipm;
 pub mod nlp;
 pub mod pounce;
 pub mod solver;
 
+pub use auto::AutoSolver;
 pub use check::{check_derivatives, CheckOptions, DerivativeReport, EntryError, PartReport};
+pub use ipm::InteriorPoint;
 pub use nlp::{EvalError, Nlp, NlpDims};
 pub use pounce::PounceSolver;
 pub use solver::{

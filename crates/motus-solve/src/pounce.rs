@@ -9,8 +9,8 @@
 use crate::condensed::CondensedKkt;
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    max_violation, HessianMode, IterationInfo, LinearSolver, NlpSolver, Solution, SolveStatus,
-    SolverOptions, WarmStart,
+    check_bounds_and_start, max_violation, HessianMode, IterationInfo, LinearSolver, NlpSolver,
+    Solution, SolveStatus, SolverOptions, WarmStart,
 };
 use pounce_feral::FeralSolverInterface;
 use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
@@ -268,17 +268,7 @@ impl Problem {
         let to_i32 = |v: usize| i32::try_from(v).map_err(|_| SolveStatus::Failed);
         let mut p = Problem::fallback(nlp).ok_or(SolveStatus::Failed)?;
 
-        if [&p.x_l, &p.x_u, &p.g_l, &p.g_u]
-            .iter()
-            .any(|b| b.iter().any(|v| v.is_nan()))
-            || p.x0.iter().any(|v| !v.is_finite())
-        {
-            return Err(SolveStatus::Failed);
-        }
-        let crossed = |lo: &[f64], up: &[f64]| lo.iter().zip(up).any(|(l, u)| l > u);
-        if crossed(&p.x_l, &p.x_u) || crossed(&p.g_l, &p.g_u) {
-            return Err(SolveStatus::LocallyInfeasible);
-        }
+        check_bounds_and_start(&p.x_l, &p.x_u, &p.g_l, &p.g_u, &p.x0)?;
 
         let jac = nlp.jacobian_structure();
         if jac.len() != dims.jacobian_nonzeros || jac.iter().any(|&(r, c)| r >= m || c >= n) {

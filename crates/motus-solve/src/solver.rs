@@ -250,6 +250,29 @@ pub trait NlpSolver {
     ) -> Solution;
 }
 
+/// What every backend refuses before it starts: a NaN bound or a non-finite
+/// start fails, crossed bounds (a lower above its upper) are infeasible.
+pub(crate) fn check_bounds_and_start(
+    x_l: &[f64],
+    x_u: &[f64],
+    g_l: &[f64],
+    g_u: &[f64],
+    x0: &[f64],
+) -> Result<(), SolveStatus> {
+    if [x_l, x_u, g_l, g_u]
+        .iter()
+        .any(|b| b.iter().any(|v| v.is_nan()))
+        || x0.iter().any(|v| !v.is_finite())
+    {
+        return Err(SolveStatus::Failed);
+    }
+    let crossed = |lo: &[f64], up: &[f64]| lo.iter().zip(up).any(|(l, u)| l > u);
+    if crossed(x_l, x_u) || crossed(g_l, g_u) {
+        return Err(SolveStatus::LocallyInfeasible);
+    }
+    Ok(())
+}
+
 /// Max violation of `x_l <= x <= x_u` and `g_l <= g <= g_u`.
 ///
 /// Non-finite values count as infinitely violated, so a NaN can never read

@@ -1,21 +1,12 @@
 //! The condensed KKT backend against a dense reference (nalgebra's LU and symmetric
 //! eigenvalues) on systems laid out as pounce lays out its augmented system.
 
+mod common;
+
+use common::Lcg;
 use motus_solve::condensed::CondensedKkt;
 use nalgebra::{DMatrix, DVector};
 use pounce_linsol::{ESymSolverStatus, SparseSymLinearSolverInterface};
-
-/// A small deterministic generator (no test should depend on a seed it cannot print).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
 
 /// Lower-triangle triplets (1-based) and values of a KKT system with `n` primal
 /// variables, `mc` equality rows and `md` inequality rows (each with its slack),

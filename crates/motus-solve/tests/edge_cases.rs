@@ -1,7 +1,8 @@
 //! Degenerate and hostile inputs: the solver must answer, never panic.
 
 use motus_solve::{
-    EvalError, HessianMode, Nlp, NlpDims, NlpSolver, PounceSolver, SolveStatus, SolverOptions,
+    AutoSolver, EvalError, HessianMode, InteriorPoint, Nlp, NlpDims, NlpSolver, PounceSolver,
+    SolveStatus, SolverOptions,
 };
 
 /// `min sum (x_i - 1)^2` over `n` variables with configurable bounds, start
@@ -84,8 +85,31 @@ impl Nlp for Toy {
     }
 }
 
+/// Pounce's verdict, checked to be the default solver's and (with the exact
+/// Hessian it needs) the compact method's too.
 fn solve(nlp: &mut dyn Nlp, options: &SolverOptions) -> motus_solve::Solution {
-    PounceSolver.solve(nlp, options, &mut |_| {})
+    let pounce = PounceSolver.solve(nlp, options, &mut |_| {});
+    let mut others: Vec<(&str, motus_solve::Solution)> =
+        vec![("auto", AutoSolver.solve(nlp, options, &mut |_| {}))];
+    if options.hessian == HessianMode::Exact {
+        others.push(("ipm", InteriorPoint.solve(nlp, options, &mut |_| {})));
+    }
+    for (name, other) in others {
+        assert_eq!(
+            other.status, pounce.status,
+            "{name}: {other:?}\npounce: {pounce:?}"
+        );
+        assert_eq!(other.x.len(), pounce.x.len(), "{name}");
+        if pounce.status.is_success() {
+            for (a, b) in other.x.iter().zip(&pounce.x) {
+                assert!(
+                    (a - b).abs() < 1e-6,
+                    "{name}: {other:?}\npounce: {pounce:?}"
+                );
+            }
+        }
+    }
+    pounce
 }
 
 #[test]

@@ -5,6 +5,19 @@ use motus_solve::{EvalError, Nlp, NlpDims};
 
 const INF: f64 = f64::INFINITY;
 
+/// A small deterministic generator (no test should depend on a seed it cannot print).
+pub struct Lcg(pub u64);
+impl Lcg {
+    /// Uniform in [-1, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
 /// Hock–Schittkowski problem 71, with switches for deliberately broken
 /// derivatives.
 ///

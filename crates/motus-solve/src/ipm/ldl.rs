@@ -1,0 +1,387 @@
+//! Sparse LDL^T of a symmetric quasi-definite matrix, without pivoting.
+//!
+//! ```text
+//! P K P^T = L D L^T,   K = [ H + Sigma + dw I   J^T        ]
+//!                          [ J                  -D_c       ]
+//! ```
+//!
+//! A quasi-definite K (positive definite upper-left block, negative definite
+//! lower-right block) has an LDL^T factor with diagonal D for every symmetric
+//! permutation (Vanderbei, SIAM J. Optim. 5, 1995), so the fill-reducing
+//! ordering (faer's AMD) is chosen once from the pattern and never changed by
+//! the values. The inertia is read off D: an interior-point method asks for
+//! `n` positive and `m` negative pivots and regularizes `H` until it has them.
+//!
+//! The numeric factor is the up-looking row algorithm of Davis ("Algorithm
+//! 849: a concise sparse Cholesky factorization package", ACM TOMS 31, 2005),
+//! in the form QDLDL uses for quasi-definite systems: the elimination tree is
+//! computed once, each row's pattern is the reach of its entries in that tree.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::amd;
+use faer::sparse::SymbolicSparseColMatRef;
+
+const NONE: usize = usize::MAX;
+
+/// Why a factorization could not be completed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LdlError {
+    /// A pivot was exactly zero (or not finite): the matrix is singular
+    /// in this ordering.
+    ZeroPivot,
+}
+
+/// Pattern, ordering and factor storage, built once per sparsity pattern.
+#[derive(Debug, Clone)]
+pub struct QuasiDefiniteLdl {
+    n: usize,
+    /// Permuted upper triangle of K, compressed by column.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// Values of the permuted upper triangle, in `row_idx` order.
+    pub values: Vec<f64>,
+    /// `perm[new] = old`.
+    perm: Vec<usize>,
+    etree: Vec<usize>,
+    l_ptr: Vec<usize>,
+    l_idx: Vec<usize>,
+    l_val: Vec<f64>,
+    d: Vec<f64>,
+    d_inv: Vec<f64>,
+    /// Row patterns of L (see `symbolic`), compressed by row.
+    row_ptr: Vec<usize>,
+    row_cols: Vec<usize>,
+    row_slots: Vec<usize>,
+    // Workspace of the numeric factorization and the solves.
+    y: Vec<f64>,
+    permuted: Vec<f64>,
+}
+
+impl QuasiDefiniteLdl {
+    /// Builds the ordering and symbolic factor for the symmetric pattern
+    /// `entries` ((row, column) pairs of an `n` x `n` matrix; either triangle,
+    /// duplicates allowed; the diagonal is always included). Returns the
+    /// factor and, for each entry, the index into [`Self::values`] where its
+    /// value is to be added (entries that coincide share a slot).
+    pub fn new(
+        n: usize,
+        entries: &[(usize, usize)],
+        constraints_from: Option<usize>,
+    ) -> (Self, Vec<usize>) {
+        // Unpermuted upper pattern, sorted and without duplicates, for AMD.
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (j, col) in cols.iter_mut().enumerate() {
+            col.push(j);
+        }
+        for &(r, c) in entries {
+            let (i, j) = if r <= c { (r, c) } else { (c, r) };
+            cols[j].push(i);
+        }
+        for col in &mut cols {
+            col.sort_unstable();
+            col.dedup();
+        }
+        let mut perm = approximate_minimum_degree(n, &cols);
+        if let Some(first) = constraints_from {
+            perm = constraints_after_their_variables(&perm, &cols, first);
+        }
+        let mut inverse = vec![0; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inverse[old] = new;
+        }
+
+        // Permuted upper pattern.
+        let mut permuted_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (j, col) in cols.iter().enumerate() {
+            for &i in col {
+                let (a, b) = (inverse[i], inverse[j]);
+                let (r, c) = if a <= b { (a, b) } else { (b, a) };
+                permuted_cols[c].push(r);
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for col in &mut permuted_cols {
+            col.sort_unstable();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let slot = |r: usize, c: usize| -> usize {
+            let (a, b) = (inverse[r], inverse[c]);
+            let (r, c) = if a <= b { (a, b) } else { (b, a) };
+            let rows = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+            col_ptr[c] + rows.binary_search(&r).expect("entry is in the pattern")
+        };
+        let slots: Vec<usize> = entries.iter().map(|&(r, c)| slot(r, c)).collect();
+
+        // Elimination tree and column counts of L.
+        let mut etree = vec![NONE; n];
+        let mut counts = vec![0usize; n];
+        let mut visited = vec![NONE; n];
+        for j in 0..n {
+            visited[j] = j;
+            for &start in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                let mut i = start;
+                while visited[i] != j {
+                    if etree[i] == NONE {
+                        etree[i] = j;
+                    }
+                    counts[i] += 1;
+                    visited[i] = j;
+                    i = etree[i];
+                }
+            }
+        }
+        let mut l_ptr = Vec::with_capacity(n + 1);
+        l_ptr.push(0);
+        for &c in &counts {
+            l_ptr.push(l_ptr.last().copied().unwrap_or(0) + c);
+        }
+        let l_nnz = l_ptr[n];
+        let values = vec![0.0; row_idx.len()];
+        let mut ldl = Self {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+            perm,
+            etree,
+            l_ptr,
+            l_idx: vec![0; l_nnz],
+            l_val: vec![0.0; l_nnz],
+            d: vec![0.0; n],
+            d_inv: vec![0.0; n],
+            row_ptr: Vec::with_capacity(n + 1),
+            row_cols: Vec::with_capacity(l_nnz),
+            row_slots: Vec::with_capacity(l_nnz),
+            y: vec![0.0; n],
+            permuted: vec![0.0; n],
+        };
+        ldl.symbolic();
+        (ldl, slots)
+    }
+
+    /// Order of the matrix.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Non-zeros below the diagonal of L.
+    pub fn factor_nonzeros(&self) -> usize {
+        self.l_ptr[self.n]
+    }
+
+    /// Multiply-adds of one numeric factorization: the sum over columns of
+    /// L of the squared column counts.
+    pub fn factor_flops(&self) -> f64 {
+        self.l_ptr
+            .windows(2)
+            .map(|w| {
+                let c = (w[1] - w[0]) as f64;
+                c * c
+            })
+            .sum()
+    }
+
+    /// Row patterns of L, found once from the elimination tree: for each row
+    /// k, the columns it is eliminated against (in an order that respects the
+    /// tree) and where its entry of each goes in L.
+    fn symbolic(&mut self) {
+        let n = self.n;
+        let mut marked = vec![false; n];
+        let mut stack = Vec::with_capacity(n);
+        let mut pattern = Vec::with_capacity(n);
+        let mut next_in_col: Vec<usize> = self.l_ptr[..n].to_vec();
+        self.row_ptr.clear();
+        self.row_ptr.push(0);
+        for k in 0..n {
+            pattern.clear();
+            for p in self.col_ptr[k]..self.col_ptr[k + 1] {
+                let i = self.row_idx[p];
+                if i == k || marked[i] {
+                    continue;
+                }
+                let mut next = i;
+                while next != NONE && next < k && !marked[next] {
+                    marked[next] = true;
+                    stack.push(next);
+                    next = self.etree[next];
+                }
+                while let Some(c) = stack.pop() {
+                    pattern.push(c);
+                }
+            }
+            // Reverse of the order the reaches were appended: descendants first.
+            for &c in pattern.iter().rev() {
+                let slot = next_in_col[c];
+                self.l_idx[slot] = k;
+                next_in_col[c] = slot + 1;
+                self.row_cols.push(c);
+                self.row_slots.push(slot);
+                marked[c] = false;
+            }
+            self.row_ptr.push(self.row_cols.len());
+        }
+    }
+
+    /// Factors the matrix held in [`Self::values`] and returns the number of
+    /// positive pivots.
+    pub fn factor(&mut self) -> Result<usize, LdlError> {
+        let mut positive = 0;
+        for k in 0..self.n {
+            // Scatter column k of the upper triangle (= row k of the lower).
+            let mut d = 0.0;
+            for p in self.col_ptr[k]..self.col_ptr[k + 1] {
+                let i = self.row_idx[p];
+                if i == k {
+                    d = self.values[p];
+                } else {
+                    self.y[i] = self.values[p];
+                }
+            }
+            let (start, end) = (self.row_ptr[k], self.row_ptr[k + 1]);
+            for (&c, &slot) in self.row_cols[start..end]
+                .iter()
+                .zip(&self.row_slots[start..end])
+            {
+                let yc = self.y[c];
+                // Column c's entries so far are exactly the rows above k.
+                let first = self.l_ptr[c];
+                for (&i, &l) in self.l_idx[first..slot].iter().zip(&self.l_val[first..slot]) {
+                    self.y[i] -= l * yc;
+                }
+                let l = yc * self.d_inv[c];
+                self.l_val[slot] = l;
+                d -= yc * l;
+                self.y[c] = 0.0;
+            }
+            self.d[k] = d;
+            if d == 0.0 || !d.is_finite() {
+                // Leave the workspace clean for the next attempt.
+                self.y.iter_mut().for_each(|v| *v = 0.0);
+                return Err(LdlError::ZeroPivot);
+            }
+            if d > 0.0 {
+                positive += 1;
+            }
+            self.d_inv[k] = 1.0 / d;
+        }
+        Ok(positive)
+    }
+
+    /// y = K x for the matrix whose permuted upper triangle is `values`
+    /// (laid out like [`Self::values`]); x and y in the original ordering.
+    pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..self.n {
+            let oc = self.perm[c];
+            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
+                let or = self.perm[self.row_idx[p]];
+                y[or] += values[p] * x[oc];
+                if or != oc {
+                    y[oc] += values[p] * x[or];
+                }
+            }
+        }
+    }
+
+    /// Solves K x = b in place (b in the original ordering).
+    pub fn solve_in_place(&mut self, b: &mut [f64]) {
+        let x = &mut self.permuted;
+        for (new, &old) in self.perm.iter().enumerate() {
+            x[new] = b[old];
+        }
+        for j in 0..self.n {
+            let xj = x[j];
+            for p in self.l_ptr[j]..self.l_ptr[j + 1] {
+                x[self.l_idx[p]] -= self.l_val[p] * xj;
+            }
+        }
+        for (xj, d) in x.iter_mut().zip(&self.d_inv) {
+            *xj *= d;
+        }
+        for j in (0..self.n).rev() {
+            let mut s = x[j];
+            for p in self.l_ptr[j]..self.l_ptr[j + 1] {
+                s -= self.l_val[p] * x[self.l_idx[p]];
+            }
+            x[j] = s;
+        }
+        for (new, &old) in self.perm.iter().enumerate() {
+            b[old] = x[new];
+        }
+    }
+}
+
+/// Moves every constraint row (index >= `first`) to just after the last of
+/// its variables in `perm`, so that its pivot is formed from their Schur
+/// complement rather than from the tiny regularization alone (which would
+/// swamp the Hessian block of its variables by 1 / delta_c).
+fn constraints_after_their_variables(
+    perm: &[usize],
+    cols: &[Vec<usize>],
+    first: usize,
+) -> Vec<usize> {
+    let n = perm.len();
+    let mut position = vec![0usize; n];
+    for (p, &old) in perm.iter().enumerate() {
+        position[old] = p;
+    }
+    // Last variable of each constraint row; cols holds the upper pattern, so
+    // a row's variables (smaller indices) are in its own column.
+    // Dense variables (the final time of a free-time problem touches every
+    // row) are left out: waiting for them would gather all rows in one block.
+    let mut degree = vec![0usize; n];
+    for (j, col) in cols.iter().enumerate() {
+        for &i in col {
+            if i != j {
+                degree[i] += 1;
+                degree[j] += 1;
+            }
+        }
+    }
+    let dense = 32.max((4.0 * (n as f64).sqrt()) as usize);
+    let mut key: Vec<(usize, usize, usize)> =
+        (0..n).map(|i| (position[i], 0, position[i])).collect();
+    for (j, col) in cols.iter().enumerate().skip(first) {
+        let last = col
+            .iter()
+            .filter(|&&i| i < first && degree[i] <= dense)
+            .map(|&i| position[i])
+            .max();
+        if let Some(last) = last {
+            key[j] = (last, 1, position[j]);
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| key[i]);
+    order
+}
+
+/// faer's approximate minimum degree ordering of an upper pattern given by
+/// sorted columns; `perm[new] = old`. Falls back to the natural order if
+/// faer fails (it only can on allocation failure).
+fn approximate_minimum_degree(n: usize, cols: &[Vec<usize>]) -> Vec<usize> {
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0usize);
+    for col in cols {
+        row_idx.extend_from_slice(col);
+        col_ptr.push(row_idx.len());
+    }
+    let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+    let mut perm = vec![0usize; n];
+    let mut perm_inv = vec![0usize; n];
+    let mut buffer = MemBuffer::new(amd::order_scratch::<usize>(n, row_idx.len()));
+    match amd::order(
+        &mut perm,
+        &mut perm_inv,
+        pattern,
+        amd::Control::default(),
+        MemStack::new(&mut buffer),
+    ) {
+        Ok(_) => perm,
+        Err(_) => (0..n).collect(),
+    }
+}
