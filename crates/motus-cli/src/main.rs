@@ -11,12 +11,15 @@ use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
 use motus_ocp::guess::GuessError;
-use motus_ocp::task::{Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem};
+use motus_ocp::task::{
+    Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem, SolverChoice,
+};
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
 use motus_solve::{
-    HessianMode, IterationInfo, LinearSolver, PounceSolver, SolveStatus, SolverOptions,
+    AutoSolver, HessianMode, InteriorPoint, IterationInfo, LinearSolver, NlpSolver, PounceSolver,
+    SolveStatus, SolverOptions,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -171,6 +174,10 @@ struct MethodArgs {
     /// KKT factor: `auto` (condensed dense where it pays) or `sparse`.
     #[arg(long, value_parser = ["auto", "sparse"])]
     linear_solver: Option<String>,
+    /// NLP solver: `auto` (the compact interior-point method where it fits,
+    /// pounce otherwise and as its fallback), `ipm` or `pounce`.
+    #[arg(long, value_parser = ["auto", "ipm", "pounce"])]
+    solver: Option<String>,
     #[arg(long)]
     tolerance: Option<f64>,
     /// Coarser interval counts solved first, e.g. `10,20` (`none`: no continuation).
@@ -328,6 +335,7 @@ impl MethodArgs {
         add("time-limit", self.time_limit.map(|t| t.to_string()));
         add("hessian", self.hessian.clone());
         add("linear-solver", self.linear_solver.clone());
+        add("solver", self.solver.clone());
         add("tolerance", self.tolerance.map(|t| t.to_string()));
         add("continuation", self.continuation.clone());
         v
@@ -413,6 +421,13 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
             _ => LinearSolverChoice::Auto,
         };
     }
+    if let Some(l) = &m.solver {
+        p.method.solver = match l.as_str() {
+            "ipm" => SolverChoice::Ipm,
+            "pounce" => SolverChoice::Pounce,
+            _ => SolverChoice::Auto,
+        };
+    }
     Ok(p)
 }
 
@@ -461,7 +476,12 @@ fn solve(
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
     let options = solver_options(&p, stop);
-    motus_ocp::solve_task(p, &PounceSolver, &options, start, observer)
+    let solver: &dyn NlpSolver = match p.method.solver {
+        SolverChoice::Auto => &AutoSolver,
+        SolverChoice::Ipm => &InteriorPoint,
+        SolverChoice::Pounce => &PounceSolver,
+    };
+    motus_ocp::solve_task(p, solver, &options, start, observer)
 }
 
 fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> ResultFile {

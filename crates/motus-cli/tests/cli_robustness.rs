@@ -556,36 +556,62 @@ fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_i
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
 
+/// Solves the arm's case 1 at N = 20 with extra flags; (T, iterations).
+fn solve_case1(dir: &std::path::Path, name: &str, flags: &[&str]) -> (f64, u64) {
+    let task = repo("examples/arm/case1.toml");
+    let out = dir.join(name);
+    let mut args = vec![
+        "solve",
+        task.to_str().unwrap(),
+        "--intervals",
+        "20",
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(flags);
+    let o = run(&args);
+    assert_no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("result.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    (
+        r["final_time"].as_f64().unwrap(),
+        r["iterations"].as_u64().unwrap(),
+    )
+}
+
 #[test]
 fn the_linear_solver_flag_selects_the_kkt_factor_and_both_agree() {
     let dir = tempfile::tempdir().unwrap();
-    let task = repo("examples/arm/case1.toml");
+    // The factor is pounce's, so pounce must be the solver that runs.
     let solve = |factor: &str| {
-        let out = dir.path().join(factor);
-        let o = run(&[
-            "solve",
-            task.to_str().unwrap(),
-            "--intervals",
-            "20",
-            "--linear-solver",
+        solve_case1(
+            dir.path(),
             factor,
-            "--quiet",
-            "--output",
-            out.to_str().unwrap(),
-        ]);
-        assert_no_panic(&o);
-        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let text = std::fs::read_to_string(out.join("result.json")).unwrap();
-        let r: serde_json::Value = serde_json::from_str(&text).unwrap();
-        (
-            r["final_time"].as_f64().unwrap(),
-            r["iterations"].as_u64().unwrap(),
+            &["--solver", "pounce", "--linear-solver", factor],
         )
     };
     let (auto, sparse) = (solve("auto"), solve("sparse"));
     assert_eq!(auto.1, sparse.1);
     assert!((auto.0 - sparse.0).abs() < 1e-9, "{auto:?} vs {sparse:?}");
+    let task = repo("examples/arm/case1.toml");
     let o = run(&["solve", task.to_str().unwrap(), "--linear-solver", "dense"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--linear-solver"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_solver_flag_selects_the_nlp_solver_and_all_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    let auto = solve_case1(dir.path(), "auto", &[]);
+    let ipm = solve_case1(dir.path(), "ipm", &["--solver", "ipm"]);
+    let pounce = solve_case1(dir.path(), "pounce", &["--solver", "pounce"]);
+    // The default runs the compact method here, without a fallback.
+    assert_eq!(auto, ipm);
+    assert!((ipm.0 - pounce.0).abs() < 1e-7, "{ipm:?} vs {pounce:?}");
+    let task = repo("examples/arm/case1.toml");
+    let o = run(&["solve", task.to_str().unwrap(), "--solver", "snopt"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--solver"), "{}", stderr(&o));
 }

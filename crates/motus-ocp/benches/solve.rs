@@ -1,11 +1,12 @@
-//! Solve times of the paper's arm cases (Tables 4 and 5) and the cost of one NLP
-//! evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
+//! Solve times of the paper's arm cases (Tables 4 and 5) with the default solver
+//! (`auto`: the compact interior-point method, pounce as its fallback) and with
+//! pounce alone, and the cost of one NLP evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
 //! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
 //! the per-evaluation costs.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Transcription};
-use motus_solve::{Nlp, PounceSolver, SolverOptions};
+use motus_solve::{AutoSolver, Nlp, NlpSolver, PounceSolver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -26,13 +27,12 @@ fn evaluations(c: &mut Criterion) {
         ("di_cd", Formulation::DifferentialInclusion),
         ("dc_cd", Formulation::DirectCollocation),
     ] {
-        let mut nlp = Transcription::new(problem(
-            "case1",
-            f,
-            DiscretizationKind::CentralDifference,
-            50,
-        ))
-        .unwrap();
+        let p = problem("case1", f, DiscretizationKind::CentralDifference, 50);
+        // Building the transcription is part of every `solve` sample below.
+        g.bench_function(BenchmarkId::new("build", name), |b| {
+            b.iter(|| Transcription::new(black_box(p.clone())).unwrap())
+        });
+        let mut nlp = Transcription::new(p).unwrap();
         let dims = nlp.dims();
         let x: Vec<f64> = nlp
             .initial_guess()
@@ -130,15 +130,20 @@ fn solves(c: &mut Criterion) {
                 }
                 let p = problem(case, f, d, n);
                 let options = SolverOptions::default();
-                g.bench_function(BenchmarkId::new(format!("{case}_{name}"), n), |b| {
-                    b.iter(|| {
-                        let (o, _) =
-                            solve_problem(p.clone(), &PounceSolver, &options, None, &mut |_| {})
-                                .unwrap();
-                        assert!(o.solution.status.is_success());
-                        o.solution.iterations
-                    })
-                });
+                let solvers: [(&str, &dyn NlpSolver); 2] =
+                    [("auto", &AutoSolver), ("pounce", &PounceSolver)];
+                for (solver_name, solver) in solvers {
+                    let id = BenchmarkId::new(format!("{solver_name}/{case}_{name}"), n);
+                    g.bench_function(id, |b| {
+                        b.iter(|| {
+                            let (o, _) =
+                                solve_problem(p.clone(), solver, &options, None, &mut |_| {})
+                                    .unwrap();
+                            assert!(o.solution.status.is_success());
+                            o.solution.iterations
+                        })
+                    });
+                }
             }
         }
     }

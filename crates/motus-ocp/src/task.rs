@@ -85,6 +85,20 @@ pub enum LinearSolverChoice {
     Sparse,
 }
 
+/// Which NLP solver runs (`motus_solve::AutoSolver`, `InteriorPoint`, `PounceSolver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverChoice {
+    /// The compact interior-point method on problems it fits (exact Hessian,
+    /// KKT order up to 20 000), pounce on the rest and whenever it gives up.
+    #[default]
+    Auto,
+    /// Only the compact interior-point method.
+    Ipm,
+    /// Only pounce.
+    Pounce,
+}
+
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -283,6 +297,9 @@ pub struct MethodSpec {
     pub hessian: HessianChoice,
     #[serde(default)]
     pub linear_solver: LinearSolverChoice,
+    /// The NLP solver.
+    #[serde(default)]
+    pub solver: SolverChoice,
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
     #[serde(default = "default_max_iterations")]
@@ -348,6 +365,7 @@ impl Default for MethodSpec {
             shooting_substeps: default_substeps(),
             hessian: HessianChoice::Auto,
             linear_solver: LinearSolverChoice::Auto,
+            solver: SolverChoice::Auto,
             tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
             time_limit: None,

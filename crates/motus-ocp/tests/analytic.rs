@@ -5,7 +5,7 @@ mod common;
 use common::{pairs, problem};
 use motus_ocp::task::build_problem;
 use motus_ocp::{solve_problem, DiscretizationKind, Formulation, TaskSpec, Transcription};
-use motus_solve::{check_derivatives, CheckOptions, PounceSolver, SolverOptions};
+use motus_solve::{check_derivatives, AutoSolver, CheckOptions, SolverOptions};
 
 /// A unit mass on a prismatic joint, |F| <= 1, rest to rest over a distance of 1:
 /// bang-bang with the switch at T/2 and T* = 2 s.
@@ -54,14 +54,8 @@ fn double_integrator_minimum_time_is_bang_bang_with_the_known_switch() {
         ("sve", "cd"),
     ] {
         let p = slider_task(f, d);
-        let (o, _) = solve_problem(
-            p,
-            &PounceSolver,
-            &SolverOptions::default(),
-            None,
-            &mut |_| {},
-        )
-        .unwrap();
+        let (o, _) =
+            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
         assert!(
             o.solution.status.is_success(),
             "{f}-{d}: {:?}",
@@ -130,14 +124,8 @@ fn results_are_deterministic() {
             DiscretizationKind::BSpline,
             Some(30),
         );
-        let (o, _) = solve_problem(
-            p,
-            &PounceSolver,
-            &SolverOptions::default(),
-            None,
-            &mut |_| {},
-        )
-        .unwrap();
+        let (o, _) =
+            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
         o.solution.x
     };
     let a = run();

@@ -9,7 +9,7 @@ use motus_ocp::guess::{ik_posture, target_miss, warm_start, GuessError};
 use motus_ocp::task::GuessChoice;
 use motus_ocp::{load_task, solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
 use motus_ocp::{Problem, Transcription};
-use motus_solve::{PounceSolver, SolverOptions};
+use motus_solve::{AutoSolver, PounceSolver, SolverOptions};
 
 fn reach() -> Problem {
     load_task(&example("upper-body/reach.toml")).unwrap().1
@@ -18,7 +18,7 @@ fn reach() -> Problem {
 fn solve_from(p: Problem, start: Option<&motus_ocp::Samples>) -> Outcome {
     solve_task(
         p,
-        &PounceSolver,
+        &AutoSolver,
         &SolverOptions::default(),
         start,
         &mut |_| {},
@@ -245,7 +245,7 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
     single.method.continuation = vec![5];
     let (s, _) = solve_problem(
         single,
-        &PounceSolver,
+        &AutoSolver,
         &SolverOptions::default(),
         None,
         &mut |_| {},

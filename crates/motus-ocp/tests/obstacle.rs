@@ -6,7 +6,7 @@ mod common;
 
 use motus_ocp::collision::{shape_distance, CollisionCheck};
 use motus_ocp::{solve_problem, Transcription};
-use motus_solve::{check_derivatives, CheckOptions, PounceSolver, SolverOptions};
+use motus_solve::{check_derivatives, AutoSolver, CheckOptions, SolverOptions};
 
 const ARM_WITH_SHAPES: &str = r#"
 name = "arm_with_shapes"
@@ -76,14 +76,8 @@ fn the_forearm_keeps_its_margin_from_the_obstacle() {
         else {
             panic!("expected a link-obstacle check")
         };
-        let (o, _) = solve_problem(
-            p,
-            &PounceSolver,
-            &SolverOptions::default(),
-            None,
-            &mut |_| {},
-        )
-        .unwrap();
+        let (o, _) =
+            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
         assert!(
             o.solution.status.is_success(),
             "{f}-{d}: {:?}",

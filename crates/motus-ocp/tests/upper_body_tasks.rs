@@ -6,7 +6,7 @@ use motus_model::Model;
 use motus_ocp::ad::{LocalFunction, Scratch};
 use motus_ocp::collision::{CollisionBlock, CollisionCheck};
 use motus_ocp::{load_task, solve_task, Outcome, Problem};
-use motus_solve::{PounceSolver, SolverOptions};
+use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -20,7 +20,7 @@ fn example(name: &str) -> Problem {
 fn solve(p: &Problem) -> Outcome {
     let (o, nlp) = solve_task(
         p.clone(),
-        &PounceSolver,
+        &AutoSolver,
         &SolverOptions::default(),
         None,
         &mut |_| {},

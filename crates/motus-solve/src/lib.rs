@@ -10,6 +10,10 @@
 //!   values written into caller-owned slices on every evaluation).
 //! * [`solver`]: the backend-neutral [`NlpSolver`] interface, its
 //!   [`SolverOptions`], progress ([`IterationInfo`]) and result ([`Solution`]).
+//! * [`auto`]: [`AutoSolver`], the default: [`InteriorPoint`] where it fits,
+//!   [`PounceSolver`] elsewhere and whenever the compact method falls short.
+//! * [`ipm`]: [`InteriorPoint`], a compact interior-point method over a sparse
+//!   quasi-definite LDL^T, for small and medium problems with exact Hessians.
 //! * [`pounce`]: [`PounceSolver`], the interior-point backend (pure-Rust IPOPT).
 //! * [`condensed`]: the KKT backend that condenses slack rows onto a dense
 //!   Schur complement (Bunch-Kaufman), with FERAL's sparse factor behind it.

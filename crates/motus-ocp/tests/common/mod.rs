@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Outcome, Problem};
-use motus_solve::{PounceSolver, SolverOptions};
+use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 
 pub fn example(name: &str) -> PathBuf {
@@ -36,15 +36,10 @@ pub fn problem(
     p
 }
 
+/// Solves with the default solver, as `motus solve` does.
 pub fn solve(p: Problem) -> Outcome {
-    let (o, _) = solve_problem(
-        p,
-        &PounceSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .expect("transcription");
+    let (o, _) = solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {})
+        .expect("transcription");
     o
 }
 
