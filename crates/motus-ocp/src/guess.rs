@@ -157,7 +157,7 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
     if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
         return Ok(linear(p.q0.clone()));
     }
-    let end = match ik_posture(p, &motus_solve::PounceSolver) {
+    let end = match ik_posture(p, &motus_solve::AutoSolver) {
         Ok(q) => q,
         Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.
