@@ -58,7 +58,7 @@ impl NlpSolver for PounceSolver {
             Err(status) => {
                 return match Problem::fallback(nlp) {
                     Some(problem) => problem.unsolved(nlp, status),
-                    None => oversized(),
+                    None => Solution::unevaluated(Vec::new(), 0),
                 };
             }
         };
@@ -161,21 +161,6 @@ fn map_status(status: ApplicationReturnStatus, had_eval_errors: bool) -> SolveSt
         // FeasiblePointFound only ends square / feasibility-only runs, which
         // says nothing about optimality of a real objective.
         _ => SolveStatus::Failed,
-    }
-}
-
-/// The result for a problem too large to even read.
-fn oversized() -> Solution {
-    Solution {
-        status: SolveStatus::Failed,
-        x: Vec::new(),
-        constraint_multipliers: Vec::new(),
-        bound_multipliers_lower: Vec::new(),
-        bound_multipliers_upper: Vec::new(),
-        objective: f64::NAN,
-        iterations: 0,
-        constraint_violation: f64::INFINITY,
-        solve_seconds: 0.0,
     }
 }
 

@@ -234,6 +234,26 @@ pub struct Solution {
     pub solve_seconds: f64,
 }
 
+impl Solution {
+    /// A failed result at `x` (possibly empty) that was never evaluated: for
+    /// problems too large to read, and after a panic in the NLP, which is then
+    /// not called again.
+    pub(crate) fn unevaluated(x: Vec<f64>, constraints: usize) -> Self {
+        let n = x.len();
+        Self {
+            status: SolveStatus::Failed,
+            x,
+            constraint_multipliers: vec![0.0; constraints],
+            bound_multipliers_lower: vec![0.0; n],
+            bound_multipliers_upper: vec![0.0; n],
+            objective: f64::NAN,
+            iterations: 0,
+            constraint_violation: f64::INFINITY,
+            solve_seconds: 0.0,
+        }
+    }
+}
+
 /// A solver backend.
 pub trait NlpSolver {
     /// Short name for logs and reports.

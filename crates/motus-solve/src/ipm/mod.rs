@@ -8,19 +8,21 @@
 //!           [ J                    -Sigma_s^-1 - dc I    ] [ dl ] = [ -c - r_s / Sigma_s  ]
 //! ```
 //!
-//! The algorithm is IPOPT's (Waechter and Biegler, Math. Program. 106, 2006)
-//! where it matters for the answer: gradient-based scaling, bound relaxation,
-//! the scaled optimality error and its termination tests, fraction-to-the-
-//! boundary steps with separate primal and dual step sizes, and inertia
-//! correction of the Hessian block. It is leaner where that buys speed on
-//! optimal-control transcriptions: the slacks are eliminated so the KKT
-//! system is quasi-definite and factored by a sparse LDL^T without pivoting
-//! ([`ldl`]), the barrier parameter follows Mehrotra's predictor-corrector
-//! rule every iteration (the probing oracle of Nocedal, Waechter and Waltz,
-//! Math. Program. 2009, with the corrector term), and the line search is an
-//! Armijo backtracking on the l1 exact penalty of the barrier problem with a
-//! second-order correction against the Maratos effect (Nocedal and Wright,
-//! Numerical Optimization, sections 19.3 and 18.3).
+//! The algorithm is IPOPT's (Waechter and Biegler, Math. Program. 106, 2006):
+//! gradient-based scaling, bound relaxation, a least-squares start for the
+//! multipliers, the scaled optimality error and its termination tests,
+//! fraction-to-the-boundary steps with separate primal and dual step sizes,
+//! inertia correction of the Hessian block, the filter line search with
+//! second-order corrections (Waechter and Biegler, SIAM J. Optim. 16, 2005),
+//! and the adaptive barrier parameter: the quality-function oracle while the
+//! iterates make progress against a (theta, f) filter, monotone
+//! Fiacco-McCormick decrease once they stop (Nocedal, Waechter and Waltz,
+//! SIAM J. Optim. 19, 2009).
+//!
+//! It is leaner where that buys speed on optimal-control transcriptions: the
+//! slacks are eliminated so the KKT system is quasi-definite and factored by
+//! a sparse LDL^T without pivoting ([`ldl`]), the quality function combines two
+//! solves with one factor, and everything else is plain vector code.
 //!
 //! There is no feasibility restoration: a step the line search cannot accept
 //! ends the solve as [`SolveStatus::Failed`], and [`crate::AutoSolver`] then
@@ -54,8 +56,9 @@ const MU_MIN: f64 = 1e-11;
 const QUALITY_SECTIONS: usize = 12;
 /// Largest centering factor of the barrier-parameter oracle.
 const SIGMA_MAX: f64 = 100.0;
-/// Static regularization of the constraint block (keeps K quasi-definite
-/// when J is rank deficient); removed again by iterative refinement.
+/// Static regularization of the constraint block: keeps K quasi-definite when
+/// J is rank deficient. It moves a step by less than the refinement
+/// tolerance; where it (or rounding) moves it more, the solve is refined.
 const DELTA_C: f64 = 1e-9;
 /// Relative residual below which a KKT solve is not refined.
 const REFINEMENT_TOLERANCE: f64 = 1e-8;
@@ -114,7 +117,9 @@ impl NlpSolver for InteriorPoint {
         observer: &mut dyn FnMut(&IterationInfo),
     ) -> Solution {
         let started = Instant::now();
-        let problem = Problem::read(nlp);
+        let Some(problem) = Problem::read(nlp) else {
+            return Solution::unevaluated(Vec::new(), 0);
+        };
         let mut solution = match problem.check(options) {
             Err(status) => problem.unsolved(nlp, status),
             Ok(()) if problem.n == 0 => {
@@ -127,22 +132,12 @@ impl NlpSolver for InteriorPoint {
             }
             Ok(()) => {
                 let start = problem.x0.clone();
-                let (n, m) = (problem.n, problem.m);
+                let m = problem.m;
                 let run = catch_unwind(AssertUnwindSafe(|| {
                     Ipm::run(problem, nlp, options, observer, started)
                 }));
                 // After a panic the NLP is not evaluated again.
-                run.unwrap_or_else(|_| Solution {
-                    status: SolveStatus::Failed,
-                    x: start,
-                    constraint_multipliers: vec![0.0; m],
-                    bound_multipliers_lower: vec![0.0; n],
-                    bound_multipliers_upper: vec![0.0; n],
-                    objective: f64::NAN,
-                    iterations: 0,
-                    constraint_violation: f64::INFINITY,
-                    solve_seconds: 0.0,
-                })
+                run.unwrap_or_else(|_| Solution::unevaluated(start, m))
             }
         };
         solution.solve_seconds = started.elapsed().as_secs_f64();
@@ -154,7 +149,7 @@ impl NlpSolver for InteriorPoint {
 /// would build for `nlp` (its pattern, fill-reducing order and symbolic
 /// factor, without values), or `None` when the NLP has no exact Hessian.
 pub fn factor_flops(nlp: &dyn Nlp) -> Option<f64> {
-    let problem = Problem::read(nlp);
+    let problem = Problem::read(nlp)?;
     problem.check(&SolverOptions::default()).ok()?;
     let fixed: Vec<bool> = (0..problem.n)
         .map(|j| problem.x_l[j] == problem.x_u[j])
@@ -201,9 +196,16 @@ struct Problem {
 }
 
 impl Problem {
-    fn read(nlp: &dyn Nlp) -> Self {
+    /// `None` for sizes beyond what any backend here indexes (i32, as pounce),
+    /// so absurd dimensions are never allocated.
+    fn read(nlp: &dyn Nlp) -> Option<Self> {
         let dims = nlp.dims();
         let (n, m) = (dims.variables, dims.constraints);
+        let limit = i32::MAX as usize;
+        if n > limit || m > limit || dims.jacobian_nonzeros > limit || dims.hessian_nonzeros > limit
+        {
+            return None;
+        }
         let mut x_l = vec![0.0; n];
         let mut x_u = vec![0.0; n];
         let mut g_l = vec![0.0; m];
@@ -211,7 +213,7 @@ impl Problem {
         nlp.bounds(&mut x_l, &mut x_u, &mut g_l, &mut g_u);
         let mut x0 = vec![0.0; n];
         nlp.initial_point(&mut x0);
-        Self {
+        Some(Self {
             n,
             m,
             x_l,
@@ -223,7 +225,7 @@ impl Problem {
             hess_rows: nlp.hessian_structure().map(<[_]>::to_vec),
             hessian_nonzeros: dims.hessian_nonzeros,
             jacobian_nonzeros: dims.jacobian_nonzeros,
-        }
+        })
     }
 
     /// What stops a solve before it starts, as pounce judges it: NaN bounds
@@ -533,7 +535,7 @@ struct Ipm<'a> {
     /// Gradient of the Lagrangian in w without the bound multipliers.
     grad_lag: Vec<f64>,
     mu: f64,
-    /// Mehrotra's rule (true) or the monotone decrease.
+    /// The quality-function rule (true) or the monotone decrease.
     free_mode: bool,
     /// (theta, f) of the free-mode iterates: progress is judged against it.
     progress: Filter,
@@ -639,33 +641,32 @@ impl<'a> Ipm<'a> {
                 });
             }
         }
+        // Slack bounds (scaled), for the start of the slacks below.
+        let mut slack_bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); m];
         for i in 0..m {
             // Relaxed in the NLP's own units, like the variable bounds.
             let (l, u) = (p.g_l[i], p.g_u[i]);
-            let row = if l == u {
-                target[i] = l * row_scale[i];
-                Row::Equality
-            } else if l.is_finite() || u.is_finite() {
-                let l = relax(l, true) * row_scale[i];
-                let u = relax(u, false) * row_scale[i];
-                if l.is_finite() {
-                    bounds.push(Bound {
-                        index: n + i,
-                        value: l,
-                        upper: false,
-                    });
+            let row = Row::of(l, u);
+            match row {
+                Row::Equality => target[i] = l * row_scale[i],
+                Row::Inequality => {
+                    let (l, u) = (
+                        relax(l, true) * row_scale[i],
+                        relax(u, false) * row_scale[i],
+                    );
+                    for (value, upper) in [(l, false), (u, true)] {
+                        if value.is_finite() {
+                            bounds.push(Bound {
+                                index: n + i,
+                                value,
+                                upper,
+                            });
+                        }
+                    }
+                    slack_bounds[i] = (l, u);
                 }
-                if u.is_finite() {
-                    bounds.push(Bound {
-                        index: n + i,
-                        value: u,
-                        upper: true,
-                    });
-                }
-                Row::Inequality
-            } else {
-                Row::Free
-            };
+                Row::Free => {}
+            }
             rows.push(row);
         }
         let kkt = Kkt::new(&p, &fixed, &rows);
@@ -707,17 +708,23 @@ impl<'a> Ipm<'a> {
             Err(_) => return Err(Box::new((ipm.p, ipm.nlp))),
         }
         // Slacks start at the constraint values, pushed inside their bounds.
-        for i in 0..m {
+        for (i, &(l, u)) in slack_bounds.iter().enumerate() {
             if ipm.rows[i] == Row::Inequality {
-                let (l, u) = ipm.slack_bounds(i);
                 ipm.w[n + i] = push_inside(ipm.at.g[i], l, u);
             }
         }
         ipm.z = vec![1.0; ipm.bounds.len()];
+        // Like pounce: a warm start that does not fit, or is not finite, is ignored.
         let warm = options.warm_start.as_ref().filter(|ws| {
             ws.constraint_multipliers.len() == m
                 && ws.bound_multipliers_lower.len() == n
                 && ws.bound_multipliers_upper.len() == n
+                && ws
+                    .constraint_multipliers
+                    .iter()
+                    .chain(&ws.bound_multipliers_lower)
+                    .chain(&ws.bound_multipliers_upper)
+                    .all(|v| v.is_finite())
         });
         if let Some(ws) = warm {
             for i in 0..m {
@@ -750,19 +757,6 @@ impl<'a> Ipm<'a> {
         Ok(ipm)
     }
 
-    fn slack_bounds(&self, i: usize) -> (f64, f64) {
-        let mut l = f64::NEG_INFINITY;
-        let mut u = f64::INFINITY;
-        for b in self.bounds.iter().filter(|b| b.index == self.n + i) {
-            if b.upper {
-                u = b.value;
-            } else {
-                l = b.value;
-            }
-        }
-        (l, u)
-    }
-
     fn scale_first_order(&mut self) {
         for v in &mut self.grad {
             *v *= self.obj_scale;
@@ -786,7 +780,8 @@ impl<'a> Ipm<'a> {
         Ok(Point { f, g })
     }
 
-    /// Gradient, Jacobian and Hessian at the current iterate.
+    /// Gradient and Jacobian at the current iterate (the Hessian waits until
+    /// the iterate is known not to be optimal).
     fn evaluate_derivatives(&mut self) -> Result<(), EvalError> {
         let x = &self.w[..self.n];
         self.nlp.gradient(x, &mut self.grad)?;
@@ -1101,7 +1096,7 @@ impl<'a> Ipm<'a> {
                 return (SolveStatus::Failed, iteration);
             }
 
-            // The barrier parameter: Mehrotra's probing rule while the
+            // The barrier parameter: the quality-function oracle while the
             // iterates make progress (free mode), IPOPT's monotone
             // Fiacco-McCormick decrease once they stop (fixed mode).
             let mu_now = self.average_complementarity(None, 0.0, 0.0);
@@ -1342,11 +1337,9 @@ impl<'a> Ipm<'a> {
                 let mut c_soc: Vec<f64> =
                     c.iter().zip(&c_trial).map(|(a, b)| alpha * a + b).collect();
                 let mut theta_prev = theta_trial;
-                let mut alpha_soc = alpha;
                 for _ in 0..4 {
                     let soc = self.direction(sigma, &c_soc, targets);
-                    let (a_soc, az_soc) = self.step_to_boundary(&soc, tau);
-                    alpha_soc = a_soc;
+                    let (alpha_soc, az_soc) = self.step_to_boundary(&soc, tau);
                     let Some((w_soc, p_soc)) = self.trial(&soc, alpha_soc) else {
                         break;
                     };
@@ -1375,7 +1368,6 @@ impl<'a> Ipm<'a> {
                         *v = alpha_soc * *v + cn;
                     }
                 }
-                let _ = alpha_soc;
             }
             first = false;
             alpha *= 0.5;
