@@ -647,6 +647,14 @@ impl Transcription {
             problem: Arc::clone(&problem),
         };
         t.build_structure();
+        if t.problem.method.solver == crate::task::SolverChoice::Ipm && !t.has_exact_hessian() {
+            return Err(TranscriptionError::Unsupported(
+                "solver = \"ipm\" needs the exact Hessian, and this task uses L-BFGS \
+                 (hessian = \"lbfgs\", or state variable elimination, or a block too \
+                 large for the exact one); use solver = \"auto\" or \"pounce\""
+                    .into(),
+            ));
+        }
         Ok(t)
     }
 
