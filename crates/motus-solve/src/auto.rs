@@ -26,16 +26,6 @@ pub const COMPACT_ITERATION_LIMIT: usize = 200;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct AutoSolver;
 
-impl AutoSolver {
-    /// Whether the compact method is tried first on `nlp` under `options`.
-    pub fn uses_compact(nlp: &dyn Nlp, options: &SolverOptions) -> bool {
-        if options.hessian != HessianMode::Exact {
-            return false;
-        }
-        crate::ipm::factor_flops(nlp).is_some_and(|f| f <= COMPACT_FLOP_LIMIT)
-    }
-}
-
 impl NlpSolver for AutoSolver {
     fn name(&self) -> &'static str {
         "auto"
@@ -47,16 +37,22 @@ impl NlpSolver for AutoSolver {
         options: &SolverOptions,
         observer: &mut dyn FnMut(&IterationInfo),
     ) -> Solution {
-        if !Self::uses_compact(nlp, options) {
+        if options.hessian != HessianMode::Exact {
             return PounceSolver.solve(nlp, options, observer);
         }
         let mut compact_options = options.clone();
         compact_options.max_iterations = options.max_iterations.min(COMPACT_ITERATION_LIMIT);
         let mut reported = 0;
-        let first = InteriorPoint.solve(nlp, &compact_options, &mut |info| {
+        let mut counted = |info: &IterationInfo| {
             reported += 1;
             observer(info);
-        });
+        };
+        let first =
+            InteriorPoint.solve_within(nlp, &compact_options, &mut counted, COMPACT_FLOP_LIMIT);
+        let Some(first) = first else {
+            // Too dense for the compact factor: pounce alone.
+            return PounceSolver.solve(nlp, options, observer);
+        };
         let final_verdict = match first.status {
             SolveStatus::Solved => true,
             SolveStatus::UserStop | SolveStatus::MaxTime => true,

@@ -116,9 +116,26 @@ impl NlpSolver for InteriorPoint {
         options: &SolverOptions,
         observer: &mut dyn FnMut(&IterationInfo),
     ) -> Solution {
+        self.solve_within(nlp, options, observer, f64::INFINITY)
+            .unwrap_or_else(|| Solution::unevaluated(Vec::new(), 0))
+    }
+}
+
+impl InteriorPoint {
+    /// [`NlpSolver::solve`], unless one factorization of the KKT matrix would
+    /// cost more than `flop_limit` multiply-adds: then `None`, before the NLP
+    /// is evaluated (the pattern, ordering and symbolic factor are all it takes
+    /// to know, and they are kept for the solve).
+    pub fn solve_within(
+        &self,
+        nlp: &mut dyn Nlp,
+        options: &SolverOptions,
+        observer: &mut dyn FnMut(&IterationInfo),
+        flop_limit: f64,
+    ) -> Option<Solution> {
         let started = Instant::now();
         let Some(problem) = Problem::read(nlp) else {
-            return Solution::unevaluated(Vec::new(), 0);
+            return Some(Solution::unevaluated(Vec::new(), 0));
         };
         let mut solution = match problem.check(options) {
             Err(status) => problem.unsolved(nlp, status),
@@ -131,33 +148,23 @@ impl NlpSolver for InteriorPoint {
                 solution
             }
             Ok(()) => {
+                let kkt = Kkt::new(&problem);
+                let flops = kkt.ldl.factor_flops();
+                if flops.is_nan() || flops > flop_limit {
+                    return None;
+                }
                 let start = problem.x0.clone();
                 let m = problem.m;
                 let run = catch_unwind(AssertUnwindSafe(|| {
-                    Ipm::run(problem, nlp, options, observer, started)
+                    Ipm::run(problem, kkt, nlp, options, observer, started)
                 }));
                 // After a panic the NLP is not evaluated again.
                 run.unwrap_or_else(|_| Solution::unevaluated(start, m))
             }
         };
         solution.solve_seconds = started.elapsed().as_secs_f64();
-        solution
+        Some(solution)
     }
-}
-
-/// Multiply-adds of one factorization of the KKT matrix [`InteriorPoint`]
-/// would build for `nlp` (its pattern, fill-reducing order and symbolic
-/// factor, without values), or `None` when the NLP has no exact Hessian.
-pub fn factor_flops(nlp: &dyn Nlp) -> Option<f64> {
-    let problem = Problem::read(nlp)?;
-    problem.check(&SolverOptions::default()).ok()?;
-    let fixed: Vec<bool> = (0..problem.n)
-        .map(|j| problem.x_l[j] == problem.x_u[j])
-        .collect();
-    let rows: Vec<Row> = (0..problem.m)
-        .map(|i| Row::of(problem.g_l[i], problem.g_u[i]))
-        .collect();
-    Some(Kkt::new(&problem, &fixed, &rows).ldl.factor_flops())
 }
 
 /// Row kinds after reading the bounds.
@@ -257,6 +264,23 @@ impl Problem {
         }
     }
 
+    /// Variables whose bounds coincide: they stay at that value.
+    fn fixed(&self) -> Vec<bool> {
+        self.x_l
+            .iter()
+            .zip(&self.x_u)
+            .map(|(l, u)| l == u)
+            .collect()
+    }
+
+    fn rows(&self) -> Vec<Row> {
+        self.g_l
+            .iter()
+            .zip(&self.g_u)
+            .map(|(&l, &u)| Row::of(l, u))
+            .collect()
+    }
+
     /// The start point, judged but not improved.
     fn unsolved(&self, nlp: &mut dyn Nlp, status: SolveStatus) -> Solution {
         let x = self.x0.clone();
@@ -331,8 +355,9 @@ struct Kkt {
 }
 
 impl Kkt {
-    fn new(problem: &Problem, fixed: &[bool], rows: &[Row]) -> Self {
+    fn new(problem: &Problem) -> Self {
         let (n, m) = (problem.n, problem.m);
+        let (fixed, rows) = (problem.fixed(), problem.rows());
         let mut entries: Vec<(usize, usize)> = (0..n + m).map(|i| (i, i)).collect();
         let mut hess_index = Vec::new();
         for &(r, c) in problem.hess_rows.as_deref().unwrap_or(&[]) {
@@ -548,12 +573,13 @@ struct Ipm<'a> {
 impl<'a> Ipm<'a> {
     fn run(
         p: Problem,
+        kkt: Kkt,
         nlp: &'a mut dyn Nlp,
         options: &SolverOptions,
         observer: &mut dyn FnMut(&IterationInfo),
         started: Instant,
     ) -> Solution {
-        let mut ipm = match Ipm::start(p, nlp, options) {
+        let mut ipm = match Ipm::start(p, kkt, nlp, options) {
             Ok(ipm) => ipm,
             Err(failed) => {
                 let (p, nlp) = *failed;
@@ -566,11 +592,12 @@ impl<'a> Ipm<'a> {
 
     fn start(
         p: Problem,
+        kkt: Kkt,
         nlp: &'a mut dyn Nlp,
         options: &SolverOptions,
     ) -> Result<Self, Box<(Problem, &'a mut dyn Nlp)>> {
         let (n, m) = (p.n, p.m);
-        let fixed: Vec<bool> = (0..n).map(|j| p.x_l[j] == p.x_u[j]).collect();
+        let fixed = p.fixed();
         let mut x = p.x0.clone();
         for j in 0..n {
             x[j] = if fixed[j] {
@@ -669,7 +696,6 @@ impl<'a> Ipm<'a> {
             }
             rows.push(row);
         }
-        let kkt = Kkt::new(&p, &fixed, &rows);
         let hess = vec![0.0; p.hess_rows.as_ref().map_or(0, Vec::len)];
         let mut ipm = Ipm {
             nlp,
