@@ -69,21 +69,12 @@ impl QuasiDefiniteLdl {
         constraints_from: Option<usize>,
     ) -> (Self, Vec<usize>) {
         // Unpermuted upper pattern, sorted and without duplicates, for AMD.
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (j, col) in cols.iter_mut().enumerate() {
-            col.push(j);
-        }
-        for &(r, c) in entries {
-            let (i, j) = if r <= c { (r, c) } else { (c, r) };
-            cols[j].push(i);
-        }
-        for col in &mut cols {
-            col.sort_unstable();
-            col.dedup();
-        }
-        let mut perm = approximate_minimum_degree(n, &cols);
+        let upper = |&(r, c): &(usize, usize)| if r <= c { (r, c) } else { (c, r) };
+        let diagonal = (0..n).map(|j| (j, j));
+        let (cols_ptr, cols_idx) = compressed_columns(n, diagonal.chain(entries.iter().map(upper)));
+        let mut perm = approximate_minimum_degree(n, &cols_ptr, &cols_idx);
         if let Some(first) = constraints_from {
-            perm = constraints_after_their_variables(&perm, &cols, first);
+            perm = constraints_after_their_variables(&perm, &cols_ptr, &cols_idx, first);
         }
         let mut inverse = vec![0; n];
         for (new, &old) in perm.iter().enumerate() {
@@ -91,22 +82,13 @@ impl QuasiDefiniteLdl {
         }
 
         // Permuted upper pattern.
-        let mut permuted_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (j, col) in cols.iter().enumerate() {
-            for &i in col {
-                let (a, b) = (inverse[i], inverse[j]);
-                let (r, c) = if a <= b { (a, b) } else { (b, a) };
-                permuted_cols[c].push(r);
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for col in &mut permuted_cols {
-            col.sort_unstable();
-            row_idx.extend_from_slice(col);
-            col_ptr.push(row_idx.len());
-        }
+        let permuted = (0..n).flat_map(|j| {
+            let (cols_idx, inverse) = (&cols_idx, &inverse);
+            cols_idx[cols_ptr[j]..cols_ptr[j + 1]]
+                .iter()
+                .map(move |&i| upper(&(inverse[i], inverse[j])))
+        });
+        let (col_ptr, row_idx) = compressed_columns(n, permuted);
         let slot = |r: usize, c: usize| -> usize {
             let (a, b) = (inverse[r], inverse[c]);
             let (r, c) = if a <= b { (a, b) } else { (b, a) };
@@ -320,7 +302,8 @@ impl QuasiDefiniteLdl {
 /// swamp the Hessian block of its variables by 1 / delta_c).
 fn constraints_after_their_variables(
     perm: &[usize],
-    cols: &[Vec<usize>],
+    col_ptr: &[usize],
+    row_idx: &[usize],
     first: usize,
 ) -> Vec<usize> {
     let n = perm.len();
@@ -328,13 +311,12 @@ fn constraints_after_their_variables(
     for (p, &old) in perm.iter().enumerate() {
         position[old] = p;
     }
-    // Last variable of each constraint row; cols holds the upper pattern, so
-    // a row's variables (smaller indices) are in its own column.
+    let column = |j: usize| &row_idx[col_ptr[j]..col_ptr[j + 1]];
     // Dense variables (the final time of a free-time problem touches every
     // row) are left out: waiting for them would gather all rows in one block.
     let mut degree = vec![0usize; n];
-    for (j, col) in cols.iter().enumerate() {
-        for &i in col {
+    for j in 0..n {
+        for &i in column(j) {
             if i != j {
                 degree[i] += 1;
                 degree[j] += 1;
@@ -344,14 +326,16 @@ fn constraints_after_their_variables(
     let dense = 32.max((4.0 * (n as f64).sqrt()) as usize);
     let mut key: Vec<(usize, usize, usize)> =
         (0..n).map(|i| (position[i], 0, position[i])).collect();
-    for (j, col) in cols.iter().enumerate().skip(first) {
-        let last = col
+    // Last variable of each constraint row; the upper pattern holds a row's
+    // variables (smaller indices) in its own column.
+    for (j, k) in key.iter_mut().enumerate().skip(first) {
+        let last = column(j)
             .iter()
             .filter(|&&i| i < first && degree[i] <= dense)
             .map(|&i| position[i])
             .max();
         if let Some(last) = last {
-            key[j] = (last, 1, position[j]);
+            *k = (last, 1, position[j]);
         }
     }
     let mut order: Vec<usize> = (0..n).collect();
@@ -359,18 +343,53 @@ fn constraints_after_their_variables(
     order
 }
 
-/// faer's approximate minimum degree ordering of an upper pattern given by
-/// sorted columns; `perm[new] = old`. Falls back to the natural order if
-/// faer fails (it only can on allocation failure).
-fn approximate_minimum_degree(n: usize, cols: &[Vec<usize>]) -> Vec<usize> {
-    let mut col_ptr = Vec::with_capacity(n + 1);
-    let mut row_idx = Vec::new();
-    col_ptr.push(0usize);
-    for col in cols {
-        row_idx.extend_from_slice(col);
-        col_ptr.push(row_idx.len());
+/// Compresses (row, column) pairs of an `n` x `n` pattern by column: rows
+/// sorted within each column, duplicates removed.
+fn compressed_columns(
+    n: usize,
+    pairs: impl Iterator<Item = (usize, usize)> + Clone,
+) -> (Vec<usize>, Vec<usize>) {
+    let mut col_ptr = vec![0usize; n + 1];
+    for (_, c) in pairs.clone() {
+        col_ptr[c + 1] += 1;
     }
-    let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+    for j in 0..n {
+        col_ptr[j + 1] += col_ptr[j];
+    }
+    let mut next = col_ptr.clone();
+    let mut row_idx = vec![0usize; col_ptr[n]];
+    for (r, c) in pairs {
+        row_idx[next[c]] = r;
+        next[c] += 1;
+    }
+    // Sort each column and squeeze out its duplicates, in place.
+    let mut kept = 0;
+    let mut start = 0;
+    for j in 0..n {
+        let end = col_ptr[j + 1];
+        row_idx[start..end].sort_unstable();
+        col_ptr[j] = kept;
+        let mut last = None;
+        for p in start..end {
+            let r = row_idx[p];
+            if last != Some(r) {
+                row_idx[kept] = r;
+                kept += 1;
+                last = Some(r);
+            }
+        }
+        start = end;
+    }
+    col_ptr[n] = kept;
+    row_idx.truncate(kept);
+    (col_ptr, row_idx)
+}
+
+/// faer's approximate minimum degree ordering of an upper pattern compressed
+/// by column (rows sorted); `perm[new] = old`. Falls back to the natural order if
+/// faer fails (it only can on allocation failure).
+fn approximate_minimum_degree(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Vec<usize> {
+    let pattern = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
     let mut perm = vec![0usize; n];
     let mut perm_inv = vec![0usize; n];
     let mut buffer = MemBuffer::new(amd::order_scratch::<usize>(n, row_idx.len()));
