@@ -1,8 +1,8 @@
 //! Initial guesses: the inverse-kinematics posture at the final targets, the default
 //! joint profile, and warm starts from a previous trajectory.
 //!
-//! * Inverse kinematics ([`ik_posture`]), a static NLP in q solved by the same
-//!   interior-point solver as the optimal control problem:
+//! * Inverse kinematics ([`ik_posture`]), a static NLP in q solved by the solver
+//!   the task names (`method.solver`) for the optimal control problem:
 //!   ```text
 //!   min_q  sum_j ((q_j - q0_j) / r_j)^2          r_j = range of joint j (1 if unbounded)
 //!   s.t.   x_p(q) = x_p^target                    every final end-effector target (eq. 4)
@@ -28,7 +28,7 @@ use crate::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
 use crate::collision::CollisionBlock;
 use crate::kinematic::{point_rows_hessian, KinematicWork};
 use crate::solve::Samples;
-use crate::task::{FinalTime, Formulation, GuessChoice, Problem};
+use crate::task::{FinalTime, Formulation, GuessChoice, Problem, SolverChoice};
 use crate::transcription::Transcription;
 use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
 use motus_model::{Data, Real};
@@ -157,7 +157,12 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
     if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
         return Ok(linear(p.q0.clone()));
     }
-    let end = match ik_posture(p, &motus_solve::AutoSolver) {
+    let solver: &dyn NlpSolver = match p.method.solver {
+        SolverChoice::Auto => &motus_solve::AutoSolver,
+        SolverChoice::Ipm => &motus_solve::InteriorPoint,
+        SolverChoice::Pounce => &motus_solve::PounceSolver,
+    };
+    let end = match ik_posture(p, solver) {
         Ok(q) => q,
         Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.
