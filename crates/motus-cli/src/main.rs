@@ -17,10 +17,7 @@ use motus_ocp::task::{
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
-use motus_solve::{
-    AutoSolver, HessianMode, InteriorPoint, IterationInfo, LinearSolver, NlpSolver, PounceSolver,
-    SolveStatus, SolverOptions,
-};
+use motus_solve::{HessianMode, IterationInfo, LinearSolver, SolveStatus, SolverOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -476,11 +473,7 @@ fn solve(
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
     let options = solver_options(&p, stop);
-    let solver: &dyn NlpSolver = match p.method.solver {
-        SolverChoice::Auto => &AutoSolver,
-        SolverChoice::Ipm => &InteriorPoint,
-        SolverChoice::Pounce => &PounceSolver,
-    };
+    let solver = p.method.solver.solver();
     motus_ocp::solve_task(p, solver, &options, start, observer)
 }
 

@@ -28,7 +28,7 @@ use crate::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
 use crate::collision::CollisionBlock;
 use crate::kinematic::{point_rows_hessian, KinematicWork};
 use crate::solve::Samples;
-use crate::task::{FinalTime, Formulation, GuessChoice, Problem, SolverChoice};
+use crate::task::{FinalTime, Formulation, GuessChoice, Problem};
 use crate::transcription::Transcription;
 use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
 use motus_model::{Data, Real};
@@ -157,12 +157,7 @@ pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
     if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
         return Ok(linear(p.q0.clone()));
     }
-    let solver: &dyn NlpSolver = match p.method.solver {
-        SolverChoice::Auto => &motus_solve::AutoSolver,
-        SolverChoice::Ipm => &motus_solve::InteriorPoint,
-        SolverChoice::Pounce => &motus_solve::PounceSolver,
-    };
-    let end = match ik_posture(p, solver) {
+    let end = match ik_posture(p, p.method.solver.solver()) {
         Ok(q) => q,
         Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.

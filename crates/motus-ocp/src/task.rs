@@ -90,13 +90,25 @@ pub enum LinearSolverChoice {
 #[serde(rename_all = "lowercase")]
 pub enum SolverChoice {
     /// The compact interior-point method on problems it fits (exact Hessian,
-    /// KKT order up to 20 000), pounce on the rest and whenever it gives up.
+    /// one KKT factorization of at most 5e6 multiply-adds), pounce on the
+    /// rest and whenever it falls short of the tolerance.
     #[default]
     Auto,
     /// Only the compact interior-point method.
     Ipm,
     /// Only pounce.
     Pounce,
+}
+
+impl SolverChoice {
+    /// The backend this choice names.
+    pub fn solver(self) -> &'static dyn motus_solve::NlpSolver {
+        match self {
+            SolverChoice::Auto => &motus_solve::AutoSolver,
+            SolverChoice::Ipm => &motus_solve::InteriorPoint,
+            SolverChoice::Pounce => &motus_solve::PounceSolver,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
