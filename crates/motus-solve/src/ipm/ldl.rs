@@ -8,14 +8,19 @@
 //! A quasi-definite K (positive definite upper-left block, negative definite
 //! lower-right block) has an LDL^T factor with diagonal D for every symmetric
 //! permutation (Vanderbei, SIAM J. Optim. 5, 1995), so the fill-reducing
-//! ordering (faer's AMD) is chosen once from the pattern and never changed by
-//! the values. The inertia is read off D: an interior-point method asks for
-//! `n` positive and `m` negative pivots and regularizes `H` until it has them.
+//! ordering is chosen once from the pattern and never changed by the values:
+//! faer's AMD, then every constraint row moved after the last of its
+//! (non-dense) variables. "Every permutation" holds in exact arithmetic; in
+//! floating point a row pivoted before its variables would be the tiny
+//! regularization alone, and its update of their Hessian entries (1 / delta_c
+//! times larger) would wipe them out. The inertia is read off D: an
+//! interior-point method asks for `n` positive and `m` negative pivots and
+//! regularizes `H` until it has them.
 //!
 //! The numeric factor is the up-looking row algorithm of Davis ("Algorithm
 //! 849: a concise sparse Cholesky factorization package", ACM TOMS 31, 2005),
-//! in the form QDLDL uses for quasi-definite systems: the elimination tree is
-//! computed once, each row's pattern is the reach of its entries in that tree.
+//! in the form QDLDL uses for quasi-definite systems; the elimination tree and
+//! each row's pattern (the reach of its entries in the tree) are found once.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::amd;
