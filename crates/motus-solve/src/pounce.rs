@@ -9,7 +9,7 @@
 use crate::condensed::CondensedKkt;
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    check_bounds_and_start, max_violation, HessianMode, IterationInfo, LinearSolver, NlpSolver,
+    check_bounds_and_start, violation_at, HessianMode, IterationInfo, LinearSolver, NlpSolver,
     Solution, SolveStatus, SolverOptions, WarmStart,
 };
 use pounce_feral::FeralSolverInterface;
@@ -361,11 +361,7 @@ impl Problem {
         };
         let (objective, constraint_violation) = match nlp {
             Some(nlp) => {
-                let mut g = vec![0.0; m];
-                let violation = match nlp.constraints(&x, &mut g) {
-                    Ok(()) => max_violation(&x, &self.x_l, &self.x_u, &g, &self.g_l, &self.g_u),
-                    Err(_) => f64::INFINITY,
-                };
+                let violation = violation_at(nlp, &x, &self.x_l, &self.x_u, &self.g_l, &self.g_u);
                 (nlp.objective(&x).unwrap_or(reported_obj), violation)
             }
             None => (reported_obj, f64::INFINITY),

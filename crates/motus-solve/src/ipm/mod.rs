@@ -32,7 +32,7 @@ pub mod ldl;
 
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    check_bounds_and_start, max_violation, HessianMode, IterationInfo, NlpSolver, Solution,
+    check_bounds_and_start, violation_at, HessianMode, IterationInfo, NlpSolver, Solution,
     SolveStatus, SolverOptions,
 };
 use ldl::QuasiDefiniteLdl;
@@ -311,11 +311,8 @@ impl Problem {
             *v = v.max(l).min(u);
         }
         let objective = nlp.objective(&x).unwrap_or(f64::NAN);
-        let mut g = vec![0.0; self.m];
-        let constraint_violation = match nlp.constraints(&x, &mut g) {
-            Ok(()) => max_violation(&x, &self.x_l, &self.x_u, &g, &self.g_l, &self.g_u),
-            Err(_) => f64::INFINITY,
-        };
+        let constraint_violation =
+            violation_at(nlp, &x, &self.x_l, &self.x_u, &self.g_l, &self.g_u);
         Solution {
             status,
             x,
@@ -1314,20 +1311,18 @@ impl<'a> Ipm<'a> {
             return Err(SolveStatus::Failed);
         }
         let (alpha_max, alpha_z) = self.step_to_boundary(&d, tau);
-        let alpha_min = {
-            let base = if slope < 0.0 {
-                (GAMMA_THETA)
-                    .min(GAMMA_PHI * theta / -slope)
-                    .min(DELTA_SWITCH * theta.powf(S_THETA) / (-slope).powf(S_PHI))
+        // IPOPT's smallest step before it would restore feasibility.
+        let alpha_min = ALPHA_MIN_FRAC
+            * if slope < 0.0 {
+                let base = GAMMA_THETA.min(GAMMA_PHI * theta / -slope);
+                if theta <= self.theta_min {
+                    base.min(DELTA_SWITCH * theta.powf(S_THETA) / (-slope).powf(S_PHI))
+                } else {
+                    base
+                }
             } else {
                 GAMMA_THETA
             };
-            if theta > self.theta_min {
-                ALPHA_MIN_FRAC * base
-            } else {
-                ALPHA_MIN_FRAC * base.min(if slope < 0.0 { 1.0 } else { GAMMA_THETA })
-            }
-        };
         let mut alpha = alpha_max;
         let mut first = true;
         loop {
@@ -1342,15 +1337,8 @@ impl<'a> Ipm<'a> {
                     continue;
                 }
             };
-            let c_trial = self.residual(&point, &trial_w);
-            let theta_trial: f64 = c_trial.iter().map(|v| v.abs()).sum();
-            let phi_trial = self.barrier(point.f, &trial_w);
-            if let Some(f_type) = self.acceptable(theta, phi, slope, alpha, theta_trial, phi_trial)
-            {
-                if !f_type {
-                    self.filter
-                        .add((1.0 - GAMMA_THETA) * theta, phi - GAMMA_PHI * theta);
-                }
+            let (c_trial, theta_trial, phi_trial) = self.measure(&point, &trial_w);
+            if self.filter_accepts(theta, phi, slope, alpha, theta_trial, phi_trial) {
                 return Ok(Accepted {
                     direction: d,
                     alpha,
@@ -1369,16 +1357,8 @@ impl<'a> Ipm<'a> {
                     let Some((w_soc, p_soc)) = self.trial(&soc, alpha_soc) else {
                         break;
                     };
-                    let c_new = self.residual(&p_soc, &w_soc);
-                    let theta_soc: f64 = c_new.iter().map(|v| v.abs()).sum();
-                    let phi_soc = self.barrier(p_soc.f, &w_soc);
-                    if let Some(f_type) =
-                        self.acceptable(theta, phi, slope, alpha, theta_soc, phi_soc)
-                    {
-                        if !f_type {
-                            self.filter
-                                .add((1.0 - GAMMA_THETA) * theta, phi - GAMMA_PHI * theta);
-                        }
+                    let (c_new, theta_soc, phi_soc) = self.measure(&p_soc, &w_soc);
+                    if self.filter_accepts(theta, phi, slope, alpha, theta_soc, phi_soc) {
                         return Ok(Accepted {
                             direction: soc,
                             alpha: alpha_soc,
@@ -1413,6 +1393,36 @@ impl<'a> Ipm<'a> {
             .collect();
         let point = self.evaluate(&trial_w[..self.n]).ok()?;
         Some((trial_w, point))
+    }
+
+    /// A trial's constraint residual, its l1 norm and its barrier objective.
+    fn measure(&self, point: &Point, w: &[f64]) -> (Vec<f64>, f64, f64) {
+        let c = self.residual(point, w);
+        let theta = c.iter().map(|v| v.abs()).sum();
+        (c, theta, self.barrier(point.f, w))
+    }
+
+    /// Whether the filter accepts a trial; an accepted step that is not
+    /// f-type enters the filter.
+    fn filter_accepts(
+        &mut self,
+        theta: f64,
+        phi: f64,
+        slope: f64,
+        alpha: f64,
+        theta_trial: f64,
+        phi_trial: f64,
+    ) -> bool {
+        match self.acceptable(theta, phi, slope, alpha, theta_trial, phi_trial) {
+            Some(f_type) => {
+                if !f_type {
+                    self.filter
+                        .add((1.0 - GAMMA_THETA) * theta, phi - GAMMA_PHI * theta);
+                }
+                true
+            }
+            None => false,
+        }
     }
 
     /// Whether a trial point is acceptable; `Some(true)` for an f-type step
