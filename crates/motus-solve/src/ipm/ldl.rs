@@ -281,19 +281,22 @@ impl QuasiDefiniteLdl {
         }
         for j in 0..self.n {
             let xj = x[j];
-            for p in self.l_ptr[j]..self.l_ptr[j + 1] {
-                x[self.l_idx[p]] -= self.l_val[p] * xj;
+            let column = self.l_ptr[j]..self.l_ptr[j + 1];
+            for (&i, &l) in self.l_idx[column.clone()].iter().zip(&self.l_val[column]) {
+                x[i] -= l * xj;
             }
         }
         for (xj, d) in x.iter_mut().zip(&self.d_inv) {
             *xj *= d;
         }
         for j in (0..self.n).rev() {
-            let mut s = x[j];
-            for p in self.l_ptr[j]..self.l_ptr[j + 1] {
-                s -= self.l_val[p] * x[self.l_idx[p]];
-            }
-            x[j] = s;
+            let column = self.l_ptr[j]..self.l_ptr[j + 1];
+            let s: f64 = self.l_idx[column.clone()]
+                .iter()
+                .zip(&self.l_val[column])
+                .map(|(&i, &l)| l * x[i])
+                .sum();
+            x[j] -= s;
         }
         for (new, &old) in self.perm.iter().enumerate() {
             b[old] = x[new];
