@@ -42,6 +42,15 @@ fn bench_model(c: &mut Criterion, name: &str) {
     let mut data = Data::<f64>::new(&model);
     let mut ws = DerivativeWorkspace::new(&model);
     let tau = inverse_dynamics(&model, &mut data, &q, &qd, &qdd, &[]).to_vec();
+    // The derivative functions reuse their f64 passes when called again at the same
+    // point (`PointPasses`), so their benchmarks alternate between two points.
+    let q2: Vec<f64> = q.iter().map(|v| v + 1e-3).collect();
+    let points = [q.clone(), q2];
+    let mut turn = 0usize;
+    let mut next = move || {
+        turn ^= 1;
+        turn
+    };
     let mut group = c.benchmark_group(format!("{name} ({n} dof)"));
     group.bench_function("forward kinematics", |b| {
         b.iter(|| forward_kinematics(&model, &mut data, black_box(&q)))
@@ -66,7 +75,15 @@ fn bench_model(c: &mut Criterion, name: &str) {
     group.bench_function("RNEA + first derivatives (analytic)", |b| {
         b.iter(|| {
             black_box(
-                inverse_dynamics_derivatives(&model, &mut ws, black_box(&q), &qd, &qdd, &[]).tau[0],
+                inverse_dynamics_derivatives(
+                    &model,
+                    &mut ws,
+                    black_box(&points[next()]),
+                    &qd,
+                    &qdd,
+                    &[],
+                )
+                .tau[0],
             );
         })
     });
@@ -84,7 +101,7 @@ fn bench_model(c: &mut Criterion, name: &str) {
             inverse_dynamics_weighted_gradient(
                 &model,
                 &mut ws,
-                black_box(&q),
+                black_box(&points[next()]),
                 &qd,
                 &qdd,
                 &[],
@@ -99,7 +116,7 @@ fn bench_model(c: &mut Criterion, name: &str) {
             inverse_dynamics_weighted_hessian(
                 &model,
                 &mut ws,
-                black_box(&q),
+                black_box(&points[next()]),
                 &qd,
                 &qdd,
                 &[],
@@ -113,7 +130,7 @@ fn bench_model(c: &mut Criterion, name: &str) {
             inverse_dynamics_weighted_gradient_hessian(
                 &model,
                 &mut ws,
-                black_box(&q),
+                black_box(&points[next()]),
                 &qd,
                 &qdd,
                 &[],
@@ -123,6 +140,25 @@ fn bench_model(c: &mut Criterion, name: &str) {
             )
         })
     });
+    group.bench_function(
+        "first derivatives, then the Hessian at the same point",
+        |b| {
+            b.iter(|| {
+                let q = black_box(&points[next()]);
+                inverse_dynamics_derivatives(&model, &mut ws, q, &qd, &qdd, &[]);
+                inverse_dynamics_weighted_hessian(
+                    &model,
+                    &mut ws,
+                    q,
+                    &qd,
+                    &qdd,
+                    &[],
+                    &lambda,
+                    &mut h,
+                )
+            })
+        },
+    );
     group.bench_with_input(
         BenchmarkId::new("weighted Hessian (hyper-dual reference)", n),
         &n,

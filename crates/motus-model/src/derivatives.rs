@@ -85,9 +85,10 @@
 //!
 //! The passes are generic over the scalar, so the q columns of the Hessian of
 //! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
-//! g_qdd), one direction per pass in scalar [`Dual64`] (num-dual's `DualSVec64<8>`
-//! keeps its derivative in an `Option` of a matrix and costs about 20 f64 passes per
-//! chunk of 8 directions, a `Dual64` pass about 3); the rest needs no dual numbers:
+//! g_qdd), two directions per pass in [`Lanes<2>`](crate::lanes::Lanes) (a plain
+//! array of tangents: on the 2-link arm one such pass costs 1.7 scalar `Dual64`
+//! passes instead of 2, while num-dual's `DualSVec64<2>`, with its derivative in an
+//! `Option` of a matrix, cost more than 2); the rest needs no dual numbers:
 //!
 //! ```text
 //! H = [ H_qq    H_qqd    H_qqdd ]    H_qq, H_qdq, H_qddq:  d g / dq_k, one tangent pass each
@@ -100,9 +101,14 @@
 //! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
 //! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
 //! their subtree sums change), and every other joint keeps everything: each tangent
-//! pass recomputes only the subtree and the ancestors of k. The qd columns need only
-//! the velocity terms (B, the momenta and u at v = S_k on the subtree of k). In all,
-//! n tangent passes and n velocity passes: O(n^2), the size of the result.
+//! pass recomputes only the subtrees and the ancestors of its two joints. The qd
+//! columns need only the velocity terms (B, the momenta and u at v = S_k on the
+//! subtree of k). In all, n/2 tangent passes and n velocity passes: O(n^2), the size
+//! of the result.
+//!
+//! The f64 pass itself is kept with the point it ran at ([`PointPasses`]): a Hessian
+//! right after the first derivatives at the same point (as an interior-point
+//! iteration asks for them) does not run it again.
 //!
 //! # Measured cost
 //!
@@ -141,10 +147,11 @@ use crate::dynamics::{
     forward_kinematics, inverse_dynamics, joint_axis, mass_matrix, point_jacobian, point_position,
     Data, ExternalForce,
 };
+use crate::lanes::Lanes;
 use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
 use nalgebra::{Const, U1};
-use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
+use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
 /// Directions propagated per dual-number evaluation.
@@ -365,6 +372,45 @@ fn lift_inertia<S: Real>(i: &Inertia<f64>) -> Inertia<S> {
         io: M3::from_f64(i.io.0),
     }
 }
+
+/// The most directions a [`Tangents`] number carries.
+const MAX_LANES: usize = 4;
+
+/// A forward-mode number with `LANES` directions, for the tangent passes of the
+/// weighted Hessian.
+trait Tangents: Real {
+    const LANES: usize;
+    /// `re` with the directional derivatives `eps` (length `LANES`).
+    fn seeded(re: f64, eps: &[f64]) -> Self;
+    fn tangent(&self, lane: usize) -> f64;
+}
+
+impl<const L: usize> Tangents for Lanes<L> {
+    const LANES: usize = L;
+    #[inline(always)]
+    fn seeded(re: f64, eps: &[f64]) -> Self {
+        Self::new(re, std::array::from_fn(|l| eps[l]))
+    }
+    #[inline(always)]
+    fn tangent(&self, lane: usize) -> f64 {
+        self.eps[lane]
+    }
+}
+
+impl Tangents for num_dual::Dual64 {
+    const LANES: usize = 1;
+    #[inline(always)]
+    fn seeded(re: f64, eps: &[f64]) -> Self {
+        Self::new(re, eps[0])
+    }
+    #[inline(always)]
+    fn tangent(&self, _lane: usize) -> f64 {
+        self.eps
+    }
+}
+
+/// The scalar type of the tangent passes.
+type Tangent = Lanes<2>;
 
 /// How a tangent along one q_k reaches joint j: not at all (j neither below nor
 /// above k), through the subtree sums only (j a strict ancestor of k: its own axis,
@@ -926,28 +972,92 @@ struct HyperWorkspace {
     qdd: Vec<HyperDual>,
 }
 
-/// Workspace of the weighted Hessian: scalar tangents along one q_k at a time.
+/// Workspace of the weighted Hessian: tangents along [`Tangent::LANES`] of the q_k at a time.
 #[derive(Debug, Clone)]
 struct TangentWorkspace {
-    passes: Passes<Dual64>,
-    q: Vec<Dual64>,
-    qd: Vec<Dual64>,
-    qdd: Vec<Dual64>,
-    out: Vec<Dual64>,
+    passes: Passes<Tangent>,
+    q: Vec<Tangent>,
+    qd: Vec<Tangent>,
+    qdd: Vec<Tangent>,
+    out: Vec<Tangent>,
     reach: Vec<Reach>,
+    /// below[j][l]: joint j is below the joint of lane l.
+    below: Vec<[bool; MAX_LANES]>,
     linear: Linear,
     column: Vec<f64>,
     grad: Vec<f64>,
 }
 
+/// The f64 passes of one evaluation point together with the point (q, qd, qdd and
+/// the external forces) they were run at. A second-order evaluation that follows a
+/// first-order one at the same point reuses them instead of running them again; a
+/// transcription keeps one per evaluation point and swaps it into its workspace
+/// ([`DerivativeWorkspace::swap_point`]), since it evaluates every point's first
+/// derivatives before any point's Hessian.
+#[derive(Debug, Clone)]
+pub struct PointPasses {
+    passes: Passes<f64>,
+    /// q, qd and qdd of the last run (empty before the first).
+    at: Vec<f64>,
+    external: Vec<ExternalForce>,
+}
+
+impl PointPasses {
+    pub fn new(model: &Model) -> Self {
+        Self {
+            passes: Passes::new(model),
+            at: Vec::with_capacity(3 * model.dof()),
+            // Room for one force per link (and at least 4), so that keeping the
+            // point does not allocate.
+            external: Vec::with_capacity(model.links.len().max(4)),
+        }
+    }
+
+    /// The passes at (q, qd, qdd, external), run only if the last run was elsewhere
+    /// (inputs compared bit for bit).
+    fn at(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        external: &[ExternalForce],
+    ) -> &mut Passes<f64> {
+        let n = q.len();
+        let same = self.at.len() == 3 * n
+            && [q, qd, qdd]
+                .iter()
+                .enumerate()
+                .all(|(b, x)| bits_equal(&self.at[b * n..(b + 1) * n], x))
+            && self.external == external;
+        if !same {
+            self.passes.run(model, q, qd, qdd, external, None);
+            self.at.clear();
+            self.at.extend_from_slice(q);
+            self.at.extend_from_slice(qd);
+            self.at.extend_from_slice(qdd);
+            self.external.clear();
+            self.external.extend_from_slice(external);
+        }
+        &mut self.passes
+    }
+}
+
+fn bits_equal(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// Everything the derivative functions need, preallocated for one model: no function
 /// of this module allocates after [`DerivativeWorkspace::new`] (except the reference
-/// [`inverse_dynamics_weighted_hessian_hyperdual`], once, on its first call).
+/// [`inverse_dynamics_weighted_hessian_hyperdual`], once, on its first call, and a call
+/// with more external forces than the model has links (and more than 4), which grows
+/// the key of [`PointPasses`] once).
 /// One per thread.
 #[derive(Debug, Clone)]
 pub struct DerivativeWorkspace {
     n: usize,
-    real: Passes<f64>,
+    /// Boxed so that swapping it with a kept point moves a pointer.
+    real: Box<PointPasses>,
     tangent: TangentWorkspace,
     result: InverseDynamicsDerivatives,
     data: Data<f64>,
@@ -965,13 +1075,14 @@ impl DerivativeWorkspace {
         let zero = Dual::from(0.0);
         Self {
             n,
-            real: Passes::new(model),
+            real: Box::new(PointPasses::new(model)),
             tangent: TangentWorkspace {
                 passes: Passes::new(model),
-                q: vec![Dual64::from(0.0); n],
-                qd: vec![Dual64::from(0.0); n],
-                qdd: vec![Dual64::from(0.0); n],
-                out: vec![Dual64::from(0.0); 3 * n],
+                q: vec![Tangent::from(0.0); n],
+                qd: vec![Tangent::from(0.0); n],
+                qdd: vec![Tangent::from(0.0); n],
+                out: vec![Tangent::from(0.0); 3 * n],
+                below: vec![[false; MAX_LANES]; n],
                 linear: Linear {
                     below: vec![false; n],
                     b11: vec![M3::zero(); n],
@@ -996,6 +1107,13 @@ impl DerivativeWorkspace {
 
     pub fn dof(&self) -> usize {
         self.n
+    }
+
+    /// Exchanges the workspace's f64 passes with `kept` (of the same model): the
+    /// next evaluations reuse what `kept` last ran at the same point, and `kept`
+    /// takes what this workspace ran last.
+    pub fn swap_point(&mut self, kept: &mut Box<PointPasses>) {
+        std::mem::swap(&mut self.real, kept);
     }
 
     /// The result of the last [`inverse_dynamics_derivatives`] (or `_ad`) call.
@@ -1036,11 +1154,10 @@ pub fn inverse_dynamics_derivatives<'a>(
     qdd: &[f64],
     external: &[ExternalForce],
 ) -> &'a InverseDynamicsDerivatives {
-    ws.real.run(model, q, qd, qdd, external, None);
+    let real = ws.real.at(model, q, qd, qdd, external);
     let r = &mut ws.result;
-    r.tau.copy_from_slice(&ws.real.tau);
-    ws.real
-        .assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
+    r.tau.copy_from_slice(&real.tau);
+    real.assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
     &ws.result
 }
 
@@ -1110,8 +1227,9 @@ pub fn inverse_dynamics_weighted_gradient(
     out: &mut [f64],
 ) {
     assert_eq!(out.len(), 3 * ws.n, "out must have length 3n");
-    ws.real.run(model, q, qd, qdd, external, None);
-    ws.real.weighted_gradient(model, lambda, out);
+    ws.real
+        .at(model, q, qd, qdd, external)
+        .weighted_gradient(model, lambda, out);
 }
 
 /// The exact Hessian of lambda^T tau(q, qd, qdd) with respect to x = (q, qd, qdd):
@@ -1140,8 +1258,8 @@ pub fn inverse_dynamics_weighted_hessian(
 /// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
 /// qdd) together.
 ///
-/// Method: the columns of q_k are a forward-mode derivative ([`Dual64`], one direction
-/// per pass) of the O(n) analytic weighted gradient; the qd-qd block follows from the
+/// Method: the columns of q_k are a forward-mode derivative ([`Lanes<2>`](Lanes), two
+/// directions per pass) of the O(n) analytic weighted gradient; the qd-qd block follows from the
 /// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
 /// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
 /// blocks are then symmetrised (the two mixed partials agree to rounding).
@@ -1167,92 +1285,122 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
     assert_eq!(grad.len(), nv, "grad must have length 3n");
     assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
     let t = &mut ws.tangent;
-    // A scalar dual number carries no Option and no per-chunk matrix, unlike
-    // DualSVec64: cheaper per direction than 8 directions at once.
     for i in 0..n {
-        t.q[i] = Dual64::from(q[i]);
-        t.qd[i] = Dual64::from(qd[i]);
-        t.qdd[i] = Dual64::from(qdd[i]);
+        t.q[i] = Tangent::from(q[i]);
+        t.qd[i] = Tangent::from(qd[i]);
+        t.qdd[i] = Tangent::from(qdd[i]);
     }
-    ws.real.run(model, q, qd, qdd, external, None);
-    for k in 0..n {
-        // Parents precede children: j > k is below k if its parent is.
+    let real = ws.real.at(model, q, qd, qdd, external);
+    let lanes = Tangent::LANES;
+    for k0 in (0..n).step_by(lanes) {
+        let used = lanes.min(n - k0);
+        // below[j][l]: joint j is below k0 + l. Parents precede children: j > k
+        // is below k if its parent is.
         for (j, joint) in model.joints.iter().enumerate() {
-            let below = j == k
-                || (j > k
-                    && joint
-                        .parent
-                        .is_some_and(|p| p >= k && t.reach[p] == Reach::Below));
-            t.reach[j] = if below { Reach::Below } else { Reach::None };
+            let mut any = false;
+            for l in 0..lanes {
+                let k = k0 + l;
+                let below = l < used
+                    && (j == k || (j > k && joint.parent.is_some_and(|p| p >= k && t.below[p][l])));
+                t.below[j][l] = below;
+                any |= below;
+            }
+            t.reach[j] = if any { Reach::Below } else { Reach::None };
         }
-        let mut a = model.joints[k].parent;
-        while let Some(p) = a {
-            t.reach[p] = Reach::Ancestor;
-            a = model.joints[p].parent;
+        for k in k0..k0 + used {
+            let mut a = model.joints[k].parent;
+            while let Some(p) = a {
+                if t.reach[p] == Reach::None {
+                    t.reach[p] = Reach::Ancestor;
+                }
+                a = model.joints[p].parent;
+            }
         }
-        // Frames below k turn rigidly with the twist S_k = (omega, nu): dR = [omega]x R,
-        // dt = omega x t + nu. No trigonometry, unlike forward kinematics.
-        let (omega, nu) = (ws.real.s[k].ang, ws.real.s[k].lin);
         for (j, reach) in t.reach.iter().enumerate() {
             if *reach == Reach::None {
                 continue;
             }
-            let below = *reach == Reach::Below;
-            let (r, tr) = (
-                &ws.real.fk.world_rotation[j],
-                ws.real.fk.world_translation[j],
-            );
-            let dt = omega.cross(&tr) + nu;
-            let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
-            if below {
-                // dI = S_k x* I - I S_k x: dh = omega x h + m nu and
-                // d io = P + P^T - h nu^T - nu h^T + 2 (nu . h) 1 with P = [omega]x io.
-                let b = &ws.real.body[j];
+            let (r, tr) = (&real.fk.world_rotation[j], real.fk.world_translation[j]);
+            let b = &real.body[j];
+            // Per lane l, the tangent along q_{k0+l}: frames below k turn rigidly
+            // with the twist S_k = (omega, nu): dR = [omega]x R, dt = omega x t + nu
+            // (no trigonometry, unlike forward kinematics), and
+            // dI = S_k x* I - I S_k x: dh = omega x h + m nu and
+            // d io = P + P^T - h nu^T - nu h^T + 2 (nu . h) 1 with P = [omega]x io.
+            let mut d_rot = [[[0.0; MAX_LANES]; 3]; 3];
+            let mut d_tr = [[0.0; MAX_LANES]; 3];
+            let mut d_h = [[0.0; MAX_LANES]; 3];
+            let mut d_io = [[[0.0; MAX_LANES]; 3]; 3];
+            for l in 0..used {
+                if !t.below[j][l] {
+                    continue;
+                }
+                let k = k0 + l;
+                let (omega, nu) = (real.s[k].ang, real.s[k].lin);
+                let dt = omega.cross(&tr) + nu;
+                let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
                 let dh = omega.cross(&b.h) + nu.scale(b.mass);
                 let p = [0, 1, 2].map(|c| omega.cross(&b.io.col(c)));
                 let nh = 2.0 * nu.dot(&b.h);
-                let bd = &mut t.passes.body[j];
-                bd.mass = Dual64::from(b.mass);
                 for i in 0..3 {
-                    bd.h.0[i] = Dual64::new(b.h.0[i], dh.0[i]);
+                    d_tr[i][l] = dt.0[i];
+                    d_h[i][l] = dh.0[i];
                     for c in 0..3 {
+                        d_rot[i][c][l] = cols[c].0[i];
                         let mut d = p[c].0[i] + p[i].0[c] - b.h.0[i] * nu.0[c] - nu.0[i] * b.h.0[c];
                         if i == c {
                             d += nh;
                         }
-                        bd.io.0[i][c] = Dual64::new(b.io.0[i][c], d);
+                        d_io[i][c][l] = d;
+                    }
+                }
+            }
+            if *reach == Reach::Below {
+                let bd = &mut t.passes.body[j];
+                bd.mass = Tangent::from(b.mass);
+                for i in 0..3 {
+                    bd.h.0[i] = Tangent::seeded(b.h.0[i], &d_h[i][..lanes]);
+                    for c in 0..3 {
+                        bd.io.0[i][c] = Tangent::seeded(b.io.0[i][c], &d_io[i][c][..lanes]);
                     }
                 }
             }
             let rd = &mut t.passes.fk.world_rotation[j];
             let td = &mut t.passes.fk.world_translation[j];
             for i in 0..3 {
-                let tangent = |x: f64| if below { x } else { 0.0 };
                 for c in 0..3 {
-                    rd.0[i][c] = Dual64::new(r.0[i][c], tangent(cols[c].0[i]));
+                    rd.0[i][c] = Tangent::seeded(r.0[i][c], &d_rot[i][c][..lanes]);
                 }
-                td.0[i] = Dual64::new(tr.0[i], tangent(dt.0[i]));
+                td.0[i] = Tangent::seeded(tr.0[i], &d_tr[i][..lanes]);
             }
         }
-        t.q[k].eps = 1.0;
+        let mut unit = [0.0; MAX_LANES];
+        for l in 0..used {
+            unit[l] = 1.0;
+            t.q[k0 + l] = Tangent::seeded(q[k0 + l], &unit[..lanes]);
+            unit[l] = 0.0;
+        }
         t.passes.run(
             model,
             &t.q,
             &t.qd,
             &t.qdd,
             external,
-            Some((&t.reach, &ws.real)),
+            Some((&t.reach, &*real)),
         );
         t.passes.weighted_gradient(model, lambda, &mut t.out);
-        t.q[k].eps = 0.0;
+        for l in 0..used {
+            t.q[k0 + l] = Tangent::from(q[k0 + l]);
+        }
         for (r, g) in t.out.iter().enumerate() {
-            out[r * nv + k] = g.eps;
+            for l in 0..used {
+                out[r * nv + k0 + l] = g.tangent(l);
+            }
         }
     }
-    ws.real.weighted_gradient(model, lambda, grad);
+    real.weighted_gradient(model, lambda, grad);
     for k in 0..n {
-        ws.real
-            .qd_column(model, k, lambda, &mut t.linear, &mut t.column);
+        real.qd_column(model, k, lambda, &mut t.linear, &mut t.column);
         for (r, h) in t.column.iter().enumerate() {
             out[(n + r) * nv + n + k] = *h;
         }

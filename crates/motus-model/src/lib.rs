@@ -7,12 +7,15 @@
 //! * [`builtin`]: the shipped models (the paper's two-link arm, a ~30-DOF upper body);
 //! * [`dynamics`]: forward kinematics, Jacobians, RNEA, CRBA, forward dynamics, all
 //!   writing into a preallocated [`Data`] and generic over the scalar;
-//! * [`derivatives`]: exact first and second derivatives of inverse dynamics.
+//! * [`derivatives`]: exact first and second derivatives of inverse dynamics;
+//! * [`lanes`]: a dual number with several directions in a plain array, for the
+//!   tangent passes of the weighted Hessian.
 
 pub mod builtin;
 pub mod derivatives;
 pub mod dynamics;
 pub mod file;
+pub mod lanes;
 pub mod model;
 pub mod spatial;
 

@@ -10,7 +10,7 @@ use motus_model::derivatives::{
     inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_gradient_hessian,
     inverse_dynamics_weighted_hessian, inverse_dynamics_weighted_hessian_hyperdual,
     point_jacobian_ad, point_weighted_hessian, point_weighted_hessian_add, DerivativeWorkspace,
-    InverseDynamicsDerivatives,
+    InverseDynamicsDerivatives, PointPasses,
 };
 use motus_model::dynamics::{
     forward_kinematics, inverse_dynamics, mass_matrix, point_jacobian, point_position,
@@ -195,6 +195,120 @@ fn workspace_reuse_leaves_no_state_behind() {
         let mut ws2 = DerivativeWorkspace::new(&model);
         let fresh = inverse_dynamics_derivatives(&model, &mut ws2, &q1, &qd1, &qdd1, &ext);
         assert_eq!(&first, fresh, "{}", model.name);
+    }
+}
+
+/// The f64 passes kept from one call serve the next at the same point only: the
+/// Hessian after the first derivatives at the same point, after a call elsewhere,
+/// with other external forces, and through kept points swapped in and out are all
+/// bit for bit the Hessian of a fresh workspace.
+#[test]
+fn kept_passes_serve_only_their_own_point() {
+    let mut rng = Rng(11);
+    for model in fixed_models() {
+        let n = model.dof();
+        let (q1, qd1, qdd1) = random_state(&model, &mut rng);
+        let (q2, qd2, qdd2) = random_state(&model, &mut rng);
+        let ext = random_forces(&model, &mut rng);
+        let lambda = rng.vec(n, -1.0, 1.0);
+        let hessian = |ws: &mut DerivativeWorkspace,
+                       q: &[f64],
+                       qd: &[f64],
+                       qdd: &[f64],
+                       e: &[ExternalForce]| {
+            let (mut g, mut h) = (vec![0.0; 3 * n], vec![0.0; 9 * n * n]);
+            inverse_dynamics_weighted_gradient_hessian(
+                &model, ws, q, qd, qdd, e, &lambda, &mut g, &mut h,
+            );
+            (g, h)
+        };
+        let bits = |v: &(Vec<f64>, Vec<f64>)| -> Vec<u64> {
+            v.0.iter().chain(&v.1).map(|x| x.to_bits()).collect()
+        };
+        let fresh1 = bits(&hessian(
+            &mut DerivativeWorkspace::new(&model),
+            &q1,
+            &qd1,
+            &qdd1,
+            &ext,
+        ));
+        let fresh2 = bits(&hessian(
+            &mut DerivativeWorkspace::new(&model),
+            &q2,
+            &qd2,
+            &qdd2,
+            &ext,
+        ));
+        assert_ne!(fresh1, fresh2, "{}", model.name);
+
+        let mut ws = DerivativeWorkspace::new(&model);
+        inverse_dynamics_derivatives(&model, &mut ws, &q1, &qd1, &qdd1, &ext);
+        assert_eq!(
+            bits(&hessian(&mut ws, &q1, &qd1, &qdd1, &ext)),
+            fresh1,
+            "{}: same point",
+            model.name
+        );
+        assert_eq!(
+            bits(&hessian(&mut ws, &q2, &qd2, &qdd2, &ext)),
+            fresh2,
+            "{}: moved",
+            model.name
+        );
+        // Only qdd differs, then only the external forces.
+        let moved = bits(&hessian(&mut ws, &q2, &qd2, &qdd1, &ext));
+        assert_eq!(
+            moved,
+            bits(&hessian(
+                &mut DerivativeWorkspace::new(&model),
+                &q2,
+                &qd2,
+                &qdd1,
+                &ext
+            )),
+            "{}",
+            model.name
+        );
+        let unloaded = bits(&hessian(&mut ws, &q2, &qd2, &qdd1, &[]));
+        assert_eq!(
+            unloaded,
+            bits(&hessian(
+                &mut DerivativeWorkspace::new(&model),
+                &q2,
+                &qd2,
+                &qdd1,
+                &[]
+            )),
+            "{}",
+            model.name
+        );
+
+        // Two kept points, each evaluated first-order and swapped out, then their Hessians.
+        let mut kept = [
+            Box::new(PointPasses::new(&model)),
+            Box::new(PointPasses::new(&model)),
+        ];
+        for (slot, (q, qd, qdd)) in [(&q1, &qd1, &qdd1), (&q2, &qd2, &qdd2)]
+            .into_iter()
+            .enumerate()
+        {
+            ws.swap_point(&mut kept[slot]);
+            inverse_dynamics_derivatives(&model, &mut ws, q, qd, qdd, &ext);
+            ws.swap_point(&mut kept[slot]);
+        }
+        for (slot, (q, qd, qdd), fresh) in [
+            (0, (&q1, &qd1, &qdd1), &fresh1),
+            (1, (&q2, &qd2, &qdd2), &fresh2),
+        ] {
+            ws.swap_point(&mut kept[slot]);
+            assert_eq!(
+                &bits(&hessian(&mut ws, q, qd, qdd, &ext)),
+                fresh,
+                "{}: slot {slot}",
+                model.name
+            );
+            ws.swap_point(&mut kept[slot]);
+        }
     }
 }
 

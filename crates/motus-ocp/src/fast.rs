@@ -22,6 +22,7 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace,
+    PointPasses,
 };
 use num_dual::Dual2_64;
 
@@ -42,9 +43,19 @@ pub struct FastPlan {
     joints: Vec<(f64, f64, f64)>,
 }
 
+/// Models up to this many joints keep each point's f64 derivative passes from its
+/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (a
+/// sixth for the 2-link arm), while for 30 joints they are a sixtieth and would
+/// cost 50 kB per point.
+const KEEP_PASSES_MAX_DOF: usize = 12;
+
 /// Scratch space for the fast path, one per transcription.
 pub struct FastWork {
     pub ws: DerivativeWorkspace,
+    /// The f64 passes of each point block, by its slot (see [`PointPasses`]); boxed
+    /// so that swapping one into the workspace moves a pointer, not the passes.
+    #[allow(clippy::vec_box)]
+    kept: Vec<Box<PointPasses>>,
     w: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -61,12 +72,42 @@ pub struct FastWork {
     /// diag(f) dtau, and H_w A (width x local variables).
     scaled: Vec<f64>,
     hwa: Vec<f64>,
+    /// dz/dw on the diagonal (1, 1/T, 1/T^2 per block) and dz/dT.
+    zs: Vec<f64>,
+    zt: Vec<f64>,
 }
 
 impl FastWork {
+    /// Runs `f` with the kept passes of the point block in `slot` swapped into the
+    /// workspace, so that its Hessian reuses the passes of its Jacobian at the
+    /// same point.
+    fn at_point<R>(
+        &mut self,
+        model: &motus_model::Model,
+        slot: usize,
+        f: impl FnOnce(&mut Self) -> R,
+    ) -> R {
+        if model.dof() > KEEP_PASSES_MAX_DOF {
+            return f(self);
+        }
+        if self.kept.is_empty() {
+            self.kept.push(Box::new(PointPasses::new(model)));
+        }
+        if self.kept.len() <= slot {
+            // A clone keeps its passes and their point together: still valid.
+            let first = self.kept[0].clone();
+            self.kept.resize(slot + 1, first);
+        }
+        self.ws.swap_point(&mut self.kept[slot]);
+        let r = f(self);
+        self.ws.swap_point(&mut self.kept[slot]);
+        r
+    }
+
     pub fn new(model: &motus_model::Model) -> Self {
         Self {
             ws: DerivativeWorkspace::new(model),
+            kept: vec![],
             w: vec![],
             q: vec![],
             qd: vec![],
@@ -80,6 +121,8 @@ impl FastWork {
             tau: vec![],
             scaled: vec![],
             hwa: vec![],
+            zs: vec![],
+            zt: vec![],
         }
     }
 }
@@ -192,8 +235,23 @@ impl FastPlan {
         t
     }
 
-    /// Values and Jacobian (outputs x local variables, row-major) of the block.
+    /// Values and Jacobian (outputs x local variables, row-major) of the block;
+    /// `slot` names the block among the transcription's point blocks.
     pub fn jacobian(
+        &self,
+        block: &PointBlock,
+        slot: usize,
+        x: &[f64],
+        values: &mut [f64],
+        jac: &mut [f64],
+        fw: &mut FastWork,
+    ) {
+        fw.at_point(&block.problem.model, slot, |fw| {
+            self.jacobian_here(block, x, values, jac, fw)
+        })
+    }
+
+    fn jacobian_here(
         &self,
         block: &PointBlock,
         x: &[f64],
@@ -248,8 +306,23 @@ impl FastPlan {
         }
     }
 
-    /// Packed lower triangle of the Hessian of sum_r weights[r] y_r, added into `hess`.
+    /// Packed lower triangle of the Hessian of sum_r weights[r] y_r, added into `hess`
+    /// (`slot` as for [`Self::jacobian`]).
     pub fn hessian(
+        &self,
+        block: &PointBlock,
+        slot: usize,
+        x: &[f64],
+        weights: &[f64],
+        hess: &mut [f64],
+        fw: &mut FastWork,
+    ) {
+        fw.at_point(&block.problem.model, slot, |fw| {
+            self.hessian_here(block, x, weights, hess, fw)
+        })
+    }
+
+    fn hessian_here(
         &self,
         block: &PointBlock,
         x: &[f64],
@@ -297,29 +370,29 @@ impl FastPlan {
             inverse_dynamics_weighted_gradient_hessian(
                 model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.gz, &mut fw.hz,
             );
-            // dz/dw: z_k depends on w_k (scale) and on T.
-            let scale = |k: usize| match k / n {
-                0 => 1.0,
-                1 => 1.0 / t,
-                _ => 1.0 / (t * t),
-            };
-            let dzdt = |k: usize| match k / n {
-                0 => 0.0,
-                1 => -fw.qd[k - n] / t,
-                _ => -2.0 * fw.qdd[k - 2 * n] / t,
-            };
-            for zi in 0..nz {
-                for zj in 0..nz {
-                    let h = fw.hz[zi * nz + zj];
-                    if h == 0.0 {
-                        continue;
-                    }
-                    fw.hw[zi * wd + zj] += h * scale(zi) * scale(zj);
-                    if let Some(ti) = self.time {
-                        fw.hw[ti * wd + zj] += h * dzdt(zi) * scale(zj);
-                        fw.hw[zi * wd + ti] += h * scale(zi) * dzdt(zj);
-                        fw.hw[ti * wd + ti] += h * dzdt(zi) * dzdt(zj);
-                    }
+            // dz/dw: z_k = w_k s_k with s = (1, 1/T, 1/T^2), and dz/dT = zt.
+            // u = H_z zt gives the T row: H_w[T][k] = s_k u_k, H_w[T][T] = zt . u.
+            let (it, it2) = (1.0 / t, 1.0 / (t * t));
+            fw.zs.clear();
+            fw.zs.extend((0..nz).map(|k| [1.0, it, it2][k / n]));
+            fw.zt.clear();
+            fw.zt.resize(n, 0.0);
+            fw.zt.extend(fw.qd.iter().map(|v| -v * it));
+            fw.zt.extend(fw.qdd.iter().map(|v| -2.0 * v * it));
+            let (zs, zt) = (&fw.zs, &fw.zt);
+            for (zi, row) in fw.hz.chunks_exact(nz).enumerate() {
+                let si = zs[zi];
+                let out = &mut fw.hw[zi * wd..zi * wd + nz];
+                let mut u = 0.0;
+                for ((o, &h), (&sj, &tj)) in out.iter_mut().zip(row).zip(zs.iter().zip(zt)) {
+                    *o += h * si * sj;
+                    u += h * tj;
+                }
+                if let Some(ti) = self.time {
+                    let v = si * u;
+                    fw.hw[zi * wd + ti] += v;
+                    fw.hw[ti * wd + zi] += v;
+                    fw.hw[ti * wd + ti] += zt[zi] * u;
                 }
             }
             if let Some(ti) = self.time {

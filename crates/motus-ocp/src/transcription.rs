@@ -846,6 +846,7 @@ impl Transcription {
             match (&blk.f, &blk.fast) {
                 (BlockFn::Point(pb), Some(plan)) => plan.jacobian(
                     pb,
+                    bi,
                     &self.local_x,
                     &mut self.local_y,
                     &mut self.local_jac,
@@ -1189,6 +1190,7 @@ impl Nlp for Transcription {
             match (&blk.f, &blk.fast) {
                 (BlockFn::Point(pb), Some(plan)) => plan.hessian(
                     pb,
+                    bi,
                     &self.local_x,
                     &self.local_w,
                     &mut self.local_h,
