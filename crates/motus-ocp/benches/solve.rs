@@ -1,12 +1,13 @@
-//! Solve times of the paper's arm cases (Tables 4 and 5) with the default solver
+//! Solve times (the NLP solve alone, as `solve_seconds`) of the paper's arm cases
+//! (Tables 4 and 5) with the default solver
 //! (`auto`: the compact interior-point method, pounce as its fallback) and with
 //! pounce alone, and the cost of one NLP evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
 //! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
 //! the per-evaluation costs.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Transcription};
-use motus_solve::{AutoSolver, Nlp, NlpSolver, PounceSolver, SolverOptions};
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
+use motus_ocp::{load_task, DiscretizationKind, Formulation, Transcription};
+use motus_solve::{AutoSolver, HessianMode, Nlp, NlpSolver, PounceSolver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -129,19 +130,26 @@ fn solves(c: &mut Criterion) {
                     continue;
                 }
                 let p = problem(case, f, d, n);
-                let options = SolverOptions::default();
+                let mut options = SolverOptions::default();
+                if !Transcription::new(p.clone()).unwrap().has_exact_hessian() {
+                    options.hessian = HessianMode::Lbfgs;
+                }
                 let solvers: [(&str, &dyn NlpSolver); 2] =
                     [("auto", &AutoSolver), ("pounce", &PounceSolver)];
                 for (solver_name, solver) in solvers {
                     let id = BenchmarkId::new(format!("{solver_name}/{case}_{name}"), n);
+                    // The solve alone, as `solve_seconds` in result.json: the
+                    // transcription is built outside the timed part.
                     g.bench_function(id, |b| {
-                        b.iter(|| {
-                            let (o, _) =
-                                solve_problem(p.clone(), solver, &options, None, &mut |_| {})
-                                    .unwrap();
-                            assert!(o.solution.status.is_success());
-                            o.solution.iterations
-                        })
+                        b.iter_batched(
+                            || Transcription::new(p.clone()).unwrap(),
+                            |mut nlp| {
+                                let s = solver.solve(&mut nlp, &options, &mut |_| {});
+                                assert!(s.status.is_success());
+                                s.iterations
+                            },
+                            BatchSize::LargeInput,
+                        )
                     });
                 }
             }

@@ -90,18 +90,25 @@ impl FastWork {
         if model.dof() > KEEP_PASSES_MAX_DOF {
             return f(self);
         }
-        if self.kept.is_empty() {
-            self.kept.push(Box::new(PointPasses::new(model)));
-        }
-        if self.kept.len() <= slot {
-            // A clone keeps its passes and their point together: still valid.
-            let first = self.kept[0].clone();
-            self.kept.resize(slot + 1, first);
-        }
+        self.keep_points(model, slot + 1);
         self.ws.swap_point(&mut self.kept[slot]);
         let r = f(self);
         self.ws.swap_point(&mut self.kept[slot]);
         r
+    }
+
+    /// Makes room for the kept passes of `slots` point blocks (nothing for models
+    /// above [`KEEP_PASSES_MAX_DOF`]).
+    pub fn keep_points(&mut self, model: &motus_model::Model, slots: usize) {
+        if model.dof() > KEEP_PASSES_MAX_DOF || self.kept.len() >= slots {
+            return;
+        }
+        if self.kept.is_empty() {
+            self.kept.push(Box::new(PointPasses::new(model)));
+        }
+        // A clone keeps its passes and their point together: still valid.
+        let first = self.kept[0].clone();
+        self.kept.resize(slots, first);
     }
 
     pub fn new(model: &motus_model::Model) -> Self {

@@ -655,6 +655,11 @@ impl Transcription {
                     .into(),
             ));
         }
+        if t.blocks.iter().any(|b| b.fast.is_some()) {
+            // Workspaces belong to the build, not to the solve.
+            let slots = t.blocks.len();
+            t.fw.keep_points(&t.problem.model, slots);
+        }
         Ok(t)
     }
 
