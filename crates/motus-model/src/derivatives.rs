@@ -151,7 +151,7 @@ use crate::lanes::Lanes;
 use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
 use nalgebra::{Const, U1};
-use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
+use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
 use std::ops::{Add, AddAssign, Sub, SubAssign};
 
 /// Directions propagated per dual-number evaluation.
@@ -374,22 +374,22 @@ fn lift_inertia<S: Real>(i: &Inertia<f64>) -> Inertia<S> {
 }
 
 /// The most directions a [`Tangents`] number carries.
-const MAX_LANES: usize = 4;
+const MAX_LANES: usize = 2;
 
 /// A forward-mode number with `LANES` directions, for the tangent passes of the
 /// weighted Hessian.
 trait Tangents: Real {
     const LANES: usize;
-    /// `re` with the directional derivatives `eps` (length `LANES`).
-    fn seeded(re: f64, eps: &[f64]) -> Self;
+    /// `re` with directional derivative `eps(l)` along lane l.
+    fn seeded_by(re: f64, eps: impl Fn(usize) -> f64) -> Self;
     fn tangent(&self, lane: usize) -> f64;
 }
 
 impl<const L: usize> Tangents for Lanes<L> {
     const LANES: usize = L;
     #[inline(always)]
-    fn seeded(re: f64, eps: &[f64]) -> Self {
-        Self::new(re, std::array::from_fn(|l| eps[l]))
+    fn seeded_by(re: f64, eps: impl Fn(usize) -> f64) -> Self {
+        Self::new(re, std::array::from_fn(eps))
     }
     #[inline(always)]
     fn tangent(&self, lane: usize) -> f64 {
@@ -397,11 +397,11 @@ impl<const L: usize> Tangents for Lanes<L> {
     }
 }
 
-impl Tangents for num_dual::Dual64 {
+impl Tangents for Dual64 {
     const LANES: usize = 1;
     #[inline(always)]
-    fn seeded(re: f64, eps: &[f64]) -> Self {
-        Self::new(re, eps[0])
+    fn seeded_by(re: f64, eps: impl Fn(usize) -> f64) -> Self {
+        Self::new(re, eps(0))
     }
     #[inline(always)]
     fn tangent(&self, _lane: usize) -> f64 {
@@ -409,8 +409,22 @@ impl Tangents for num_dual::Dual64 {
     }
 }
 
-/// The scalar type of the tangent passes.
-type Tangent = Lanes<2>;
+/// Models up to this many joints take their tangents one per pass in `Dual64`, larger
+/// ones two per pass in `Lanes<2>`. Criterion on this machine: the 2-link arm's
+/// weighted Hessian takes 1.6 us with `Dual64` and 1.9 us with `Lanes<2>` (fewer
+/// instructions, lower throughput), the 30-joint upper body 225 us and 199 us.
+/// Sizes in between were not measured.
+const SCALAR_TANGENTS_MAX_DOF: usize = 4;
+
+/// The rigid-motion tangent of one joint's frame and body along one q_k (see
+/// [`q_columns`]).
+#[derive(Clone, Copy)]
+struct FrameTangent {
+    rotation_cols: [V3<f64>; 3],
+    translation: V3<f64>,
+    h: V3<f64>,
+    io: [[f64; 3]; 3],
+}
 
 /// How a tangent along one q_k reaches joint j: not at all (j neither below nor
 /// above k), through the subtree sums only (j a strict ancestor of k: its own axis,
@@ -972,17 +986,45 @@ struct HyperWorkspace {
     qdd: Vec<HyperDual>,
 }
 
-/// Workspace of the weighted Hessian: tangents along [`Tangent::LANES`] of the q_k at a time.
+/// The tangent passes of the weighted Hessian in one scalar type.
 #[derive(Debug, Clone)]
-struct TangentWorkspace {
-    passes: Passes<Tangent>,
-    q: Vec<Tangent>,
-    qd: Vec<Tangent>,
-    qdd: Vec<Tangent>,
-    out: Vec<Tangent>,
+struct TangentPasses<T> {
+    passes: Passes<T>,
+    q: Vec<T>,
+    qd: Vec<T>,
+    qdd: Vec<T>,
+    out: Vec<T>,
     reach: Vec<Reach>,
     /// below[j][l]: joint j is below the joint of lane l.
     below: Vec<[bool; MAX_LANES]>,
+}
+
+impl<T: Real> TangentPasses<T> {
+    fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            passes: Passes::new(model),
+            q: vec![T::from(0.0); n],
+            qd: vec![T::from(0.0); n],
+            qdd: vec![T::from(0.0); n],
+            out: vec![T::from(0.0); 3 * n],
+            reach: vec![Reach::None; n],
+            below: vec![[false; MAX_LANES]; n],
+        }
+    }
+}
+
+/// The tangent scalar chosen for the model's size ([`SCALAR_TANGENTS_MAX_DOF`]).
+#[derive(Debug, Clone)]
+enum TangentKind {
+    One(Box<TangentPasses<Dual64>>),
+    Two(Box<TangentPasses<Lanes<2>>>),
+}
+
+/// Workspace of the weighted Hessian.
+#[derive(Debug, Clone)]
+struct TangentWorkspace {
+    kind: TangentKind,
     linear: Linear,
     column: Vec<f64>,
     grad: Vec<f64>,
@@ -1077,12 +1119,11 @@ impl DerivativeWorkspace {
             n,
             real: Box::new(PointPasses::new(model)),
             tangent: TangentWorkspace {
-                passes: Passes::new(model),
-                q: vec![Tangent::from(0.0); n],
-                qd: vec![Tangent::from(0.0); n],
-                qdd: vec![Tangent::from(0.0); n],
-                out: vec![Tangent::from(0.0); 3 * n],
-                below: vec![[false; MAX_LANES]; n],
+                kind: if n <= SCALAR_TANGENTS_MAX_DOF {
+                    TangentKind::One(Box::new(TangentPasses::new(model)))
+                } else {
+                    TangentKind::Two(Box::new(TangentPasses::new(model)))
+                },
                 linear: Linear {
                     below: vec![false; n],
                     b11: vec![M3::zero(); n],
@@ -1090,7 +1131,6 @@ impl DerivativeWorkspace {
                     u: vec![Sv::zero(); n],
                     sum_beta: vec![V3::zero(); n],
                 },
-                reach: vec![Reach::None; n],
                 column: vec![0.0; n],
                 grad: vec![0.0; 3 * n],
             },
@@ -1284,14 +1324,67 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
     assert_eq!(lambda.len(), n, "lambda must have length {n}");
     assert_eq!(grad.len(), nv, "grad must have length 3n");
     assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
-    let t = &mut ws.tangent;
-    for i in 0..n {
-        t.q[i] = Tangent::from(q[i]);
-        t.qd[i] = Tangent::from(qd[i]);
-        t.qdd[i] = Tangent::from(qdd[i]);
-    }
     let real = ws.real.at(model, q, qd, qdd, external);
-    let lanes = Tangent::LANES;
+    let t = &mut ws.tangent;
+    match &mut t.kind {
+        TangentKind::One(passes) => {
+            q_columns(model, passes, real, q, qd, qdd, external, lambda, out)
+        }
+        TangentKind::Two(passes) => {
+            q_columns(model, passes, real, q, qd, qdd, external, lambda, out)
+        }
+    }
+    real.weighted_gradient(model, lambda, grad);
+    for k in 0..n {
+        real.qd_column(model, k, lambda, &mut t.linear, &mut t.column);
+        for (r, h) in t.column.iter().enumerate() {
+            out[(n + r) * nv + n + k] = *h;
+        }
+    }
+    for r in 0..n {
+        for col in r + 1..n {
+            for b in [0, n] {
+                let (i, j) = (b + r, b + col);
+                let v = 0.5 * (out[i * nv + j] + out[j * nv + i]);
+                out[i * nv + j] = v;
+                out[j * nv + i] = v;
+            }
+        }
+        for l in n..nv {
+            out[r * nv + l] = out[l * nv + r];
+        }
+    }
+    for r in n..nv {
+        let zero_from = if r < 2 * n { 2 * n } else { n };
+        out[r * nv + zero_from..r * nv + nv]
+            .iter_mut()
+            .for_each(|v| *v = 0.0);
+    }
+}
+
+/// The q columns of the weighted Hessian (rows 0..3n of columns 0..n of `out`):
+/// forward-mode derivatives of the weighted gradient along q_k, `T::LANES` of the
+/// q_k per pass, each pass restricted to the subtrees and ancestors of its joints.
+#[allow(clippy::too_many_arguments)]
+fn q_columns<T: Tangents>(
+    model: &Model,
+    t: &mut TangentPasses<T>,
+    real: &Passes<f64>,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    out: &mut [f64],
+) {
+    let n = model.dof();
+    let nv = 3 * n;
+    for i in 0..n {
+        t.q[i] = T::from(q[i]);
+        t.qd[i] = T::from(qd[i]);
+        t.qdd[i] = T::from(qdd[i]);
+    }
+    let lanes = T::LANES;
     for k0 in (0..n).step_by(lanes) {
         let used = lanes.min(n - k0);
         // below[j][l]: joint j is below k0 + l. Parents precede children: j > k
@@ -1327,41 +1420,42 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
             // (no trigonometry, unlike forward kinematics), and
             // dI = S_k x* I - I S_k x: dh = omega x h + m nu and
             // d io = P + P^T - h nu^T - nu h^T + 2 (nu . h) 1 with P = [omega]x io.
-            let mut d_rot = [[[0.0; MAX_LANES]; 3]; 3];
-            let mut d_tr = [[0.0; MAX_LANES]; 3];
-            let mut d_h = [[0.0; MAX_LANES]; 3];
-            let mut d_io = [[[0.0; MAX_LANES]; 3]; 3];
-            for l in 0..used {
+            let mut lane: [Option<FrameTangent>; MAX_LANES] = [None; MAX_LANES];
+            for (l, slot) in lane.iter_mut().enumerate().take(used) {
                 if !t.below[j][l] {
                     continue;
                 }
                 let k = k0 + l;
                 let (omega, nu) = (real.s[k].ang, real.s[k].lin);
-                let dt = omega.cross(&tr) + nu;
-                let cols = [0, 1, 2].map(|c| omega.cross(&r.col(c)));
-                let dh = omega.cross(&b.h) + nu.scale(b.mass);
                 let p = [0, 1, 2].map(|c| omega.cross(&b.io.col(c)));
                 let nh = 2.0 * nu.dot(&b.h);
-                for i in 0..3 {
-                    d_tr[i][l] = dt.0[i];
-                    d_h[i][l] = dh.0[i];
-                    for c in 0..3 {
-                        d_rot[i][c][l] = cols[c].0[i];
-                        let mut d = p[c].0[i] + p[i].0[c] - b.h.0[i] * nu.0[c] - nu.0[i] * b.h.0[c];
-                        if i == c {
-                            d += nh;
-                        }
-                        d_io[i][c][l] = d;
-                    }
-                }
+                *slot = Some(FrameTangent {
+                    rotation_cols: [0, 1, 2].map(|c| omega.cross(&r.col(c))),
+                    translation: omega.cross(&tr) + nu,
+                    h: omega.cross(&b.h) + nu.scale(b.mass),
+                    io: std::array::from_fn(|i| {
+                        std::array::from_fn(|c| {
+                            let d = p[c].0[i] + p[i].0[c] - b.h.0[i] * nu.0[c] - nu.0[i] * b.h.0[c];
+                            if i == c {
+                                d + nh
+                            } else {
+                                d
+                            }
+                        })
+                    }),
+                });
             }
+            let along = |f: fn(&FrameTangent, usize, usize) -> f64, i: usize, c: usize| {
+                move |l: usize| lane[l].as_ref().map_or(0.0, |d| f(d, i, c))
+            };
             if *reach == Reach::Below {
                 let bd = &mut t.passes.body[j];
-                bd.mass = Tangent::from(b.mass);
+                bd.mass = T::from(b.mass);
                 for i in 0..3 {
-                    bd.h.0[i] = Tangent::seeded(b.h.0[i], &d_h[i][..lanes]);
+                    bd.h.0[i] = T::seeded_by(b.h.0[i], along(|d, i, _| d.h.0[i], i, 0));
                     for c in 0..3 {
-                        bd.io.0[i][c] = Tangent::seeded(b.io.0[i][c], &d_io[i][c][..lanes]);
+                        bd.io.0[i][c] =
+                            T::seeded_by(b.io.0[i][c], along(|d, i, c| d.io[i][c], i, c));
                     }
                 }
             }
@@ -1369,60 +1463,26 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
             let td = &mut t.passes.fk.world_translation[j];
             for i in 0..3 {
                 for c in 0..3 {
-                    rd.0[i][c] = Tangent::seeded(r.0[i][c], &d_rot[i][c][..lanes]);
+                    rd.0[i][c] =
+                        T::seeded_by(r.0[i][c], along(|d, i, c| d.rotation_cols[c].0[i], i, c));
                 }
-                td.0[i] = Tangent::seeded(tr.0[i], &d_tr[i][..lanes]);
+                td.0[i] = T::seeded_by(tr.0[i], along(|d, i, _| d.translation.0[i], i, 0));
             }
         }
-        let mut unit = [0.0; MAX_LANES];
         for l in 0..used {
-            unit[l] = 1.0;
-            t.q[k0 + l] = Tangent::seeded(q[k0 + l], &unit[..lanes]);
-            unit[l] = 0.0;
+            t.q[k0 + l] = T::seeded_by(q[k0 + l], |m| if m == l { 1.0 } else { 0.0 });
         }
-        t.passes.run(
-            model,
-            &t.q,
-            &t.qd,
-            &t.qdd,
-            external,
-            Some((&t.reach, &*real)),
-        );
+        t.passes
+            .run(model, &t.q, &t.qd, &t.qdd, external, Some((&t.reach, real)));
         t.passes.weighted_gradient(model, lambda, &mut t.out);
         for l in 0..used {
-            t.q[k0 + l] = Tangent::from(q[k0 + l]);
+            t.q[k0 + l] = T::from(q[k0 + l]);
         }
         for (r, g) in t.out.iter().enumerate() {
             for l in 0..used {
                 out[r * nv + k0 + l] = g.tangent(l);
             }
         }
-    }
-    real.weighted_gradient(model, lambda, grad);
-    for k in 0..n {
-        real.qd_column(model, k, lambda, &mut t.linear, &mut t.column);
-        for (r, h) in t.column.iter().enumerate() {
-            out[(n + r) * nv + n + k] = *h;
-        }
-    }
-    for r in 0..n {
-        for col in r + 1..n {
-            for b in [0, n] {
-                let (i, j) = (b + r, b + col);
-                let v = 0.5 * (out[i * nv + j] + out[j * nv + i]);
-                out[i * nv + j] = v;
-                out[j * nv + i] = v;
-            }
-        }
-        for l in n..nv {
-            out[r * nv + l] = out[l * nv + r];
-        }
-    }
-    for r in n..nv {
-        let zero_from = if r < 2 * n { 2 * n } else { n };
-        out[r * nv + zero_from..r * nv + nv]
-            .iter_mut()
-            .for_each(|v| *v = 0.0);
     }
 }
 

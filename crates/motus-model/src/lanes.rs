@@ -34,12 +34,25 @@ impl<const L: usize> Lanes<L> {
     /// f(self) from f(re) and f'(re).
     #[inline(always)]
     fn chain(&self, f0: f64, f1: f64) -> Self {
-        Self::new(f0, self.eps.map(|e| e * f1))
+        Self::new(f0, Self::each(&self.eps, |e| e * f1))
     }
 
     #[inline(always)]
     fn zip(a: &[f64; L], b: &[f64; L], f: impl Fn(f64, f64) -> f64) -> [f64; L] {
-        std::array::from_fn(|l| f(a[l], b[l]))
+        let mut out = [0.0; L];
+        for l in 0..L {
+            out[l] = f(a[l], b[l]);
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn each(a: &[f64; L], f: impl Fn(f64) -> f64) -> [f64; L] {
+        let mut out = [0.0; L];
+        for l in 0..L {
+            out[l] = f(a[l]);
+        }
+        out
     }
 }
 
@@ -123,7 +136,7 @@ impl<const L: usize> Mul<f64> for Lanes<L> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: f64) -> Self {
-        Self::new(self.re * o, self.eps.map(|e| e * o))
+        Self::new(self.re * o, Self::each(&self.eps, |e| e * o))
     }
 }
 
@@ -179,7 +192,7 @@ impl<const L: usize> Neg for Lanes<L> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Self::new(-self.re, self.eps.map(|e| -e))
+        Self::new(-self.re, Self::each(&self.eps, |e| -e))
     }
 }
 
