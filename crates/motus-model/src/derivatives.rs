@@ -85,10 +85,11 @@
 //!
 //! The passes are generic over the scalar, so the q columns of the Hessian of
 //! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
-//! g_qdd), two directions per pass in [`Lanes<2>`](crate::lanes::Lanes) (a plain
-//! array of tangents: on the 2-link arm one such pass costs 1.7 scalar `Dual64`
-//! passes instead of 2, while num-dual's `DualSVec64<2>`, with its derivative in an
-//! `Option` of a matrix, cost more than 2); the rest needs no dual numbers:
+//! g_qdd): one direction per pass in scalar [`Dual64`] for models of up to 4 joints,
+//! two per pass in [`Lanes<2>`](crate::lanes::Lanes) (a plain array of tangents)
+//! above that, which is where each was faster (`SCALAR_TANGENTS_MAX_DOF`);
+//! num-dual's `DualSVec64`, with its derivative in an `Option` of a matrix, was
+//! slower than either. The rest needs no dual numbers:
 //!
 //! ```text
 //! H = [ H_qq    H_qqd    H_qqdd ]    H_qq, H_qdq, H_qddq:  d g / dq_k, one tangent pass each
@@ -101,10 +102,10 @@
 //! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
 //! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
 //! their subtree sums change), and every other joint keeps everything: each tangent
-//! pass recomputes only the subtrees and the ancestors of its two joints. The qd
-//! columns need only the velocity terms (B, the momenta and u at v = S_k on the
-//! subtree of k). In all, n/2 tangent passes and n velocity passes: O(n^2), the size
-//! of the result.
+//! pass recomputes only the subtrees and the ancestors of its joints. The qd columns
+//! need only the velocity terms (B, the momenta and u at v = S_k on the subtree of
+//! k). In all, n (or n/2) tangent passes and n velocity passes: O(n^2), the size of
+//! the result.
 //!
 //! The f64 pass itself is kept with the point it ran at ([`PointPasses`]): a Hessian
 //! right after the first derivatives at the same point (as an interior-point
@@ -113,26 +114,30 @@
 //! # Measured cost
 //!
 //! `cargo bench -p motus-model --bench dynamics -- --warm-up-time 1 --measurement-time 3`
-//! on a 2-core Xeon VM shared with another job (load 2 to 3): criterion medians.
+//! on the 2-core Xeon VM (a quiet moment): criterion medians. The derivative benches
+//! alternate between two points, so that none reuses kept passes except the one that
+//! says so.
 //!
 //! ```text
 //!                                               upper_body (30 DOF)   two_link_arm
-//! forward kinematics                            0.47 us               0.03 us
-//! RNEA                                          0.99 us               0.07 us
+//! forward kinematics                            0.48 us               0.03 us
+//! RNEA                                          0.98 us               0.07 us
 //! CRBA                                          1.8 us                0.04 us
-//! forward dynamics                              4.7 us                0.12 us
-//! RNEA + first derivatives (analytic)           7.9 us                0.28 us
-//! RNEA + first derivatives (Dual AD)            0.20 ms               3.0 us
-//! weighted gradient (O(n))                      3.9 us                0.40 us
-//! weighted Hessian (tangents, as above)         0.22 ms               1.7 us
-//! weighted Hessian (before: DualSVec64<8> over
-//!   the gradient, 2n/8 passes; same day)        1.40 ms               12.6 us
-//! weighted Hessian (hyper-dual reference)       22 ms                 35 us
+//! forward dynamics                              4.8 us                0.14 us
+//! RNEA + first derivatives (analytic)           7.2 us                0.29 us
+//! RNEA + first derivatives (Dual AD)            0.18 ms               2.6 us
+//! weighted gradient (O(n))                      3.5 us                0.28 us
+//! weighted Hessian (tangents, as above)         0.18 ms               1.7 us
+//! first derivatives, then the Hessian at the
+//!   same point (the f64 pass kept)              0.19 ms               1.8 us
+//! weighted Hessian (before: one Dual64 tangent
+//!   per pass for every model; interleaved runs) 0.23 ms               1.6 us
+//! weighted Hessian (hyper-dual reference)       22 ms                 37 us
 //! ```
 //!
 //! The analytic first derivatives cost about 8 RNEAs; chunked dual numbers through
 //! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The
-//! weighted Hessian costs about 60 weighted gradients for n = 30.
+//! weighted Hessian costs about 50 weighted gradients for n = 30.
 //!
 //! # Verification
 //!
@@ -1298,8 +1303,9 @@ pub fn inverse_dynamics_weighted_hessian(
 /// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
 /// qdd) together.
 ///
-/// Method: the columns of q_k are a forward-mode derivative ([`Lanes<2>`](Lanes), two
-/// directions per pass) of the O(n) analytic weighted gradient; the qd-qd block follows from the
+/// Method: the columns of q_k are a forward-mode derivative (`Dual64` or
+/// [`Lanes<2>`](Lanes) by the model's size, see the module documentation) of the O(n)
+/// analytic weighted gradient; the qd-qd block follows from the
 /// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
 /// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
 /// blocks are then symmetrised (the two mixed partials agree to rounding).
