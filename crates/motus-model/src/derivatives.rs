@@ -417,7 +417,7 @@ impl Tangents for Dual64 {
 /// Models up to this many joints take their tangents one per pass in `Dual64`, larger
 /// ones two per pass in `Lanes<2>`. Criterion on this machine: the 2-link arm's
 /// weighted Hessian takes 1.6 us with `Dual64` and 1.9 us with `Lanes<2>` (fewer
-/// instructions, lower throughput), the 30-joint upper body 225 us and 199 us.
+/// instructions, lower throughput), the 30-joint upper body 225 us and 188 us.
 /// Sizes in between were not measured.
 const SCALAR_TANGENTS_MAX_DOF: usize = 4;
 

@@ -2,12 +2,14 @@
 //! plain array, x = re + sum_l eps_l e_l with e_l e_m = 0.
 //!
 //! num-dual's `DualSVec64<L>` keeps its derivative in an `Option` of a nalgebra
-//! vector, and on the 2-link arm a pass with it cost more than two passes of the
-//! scalar `Dual64`. The plain array lets one pass carry the L tangents of the
-//! weighted Hessian ([`crate::derivatives`]) for about the price of one scalar
-//! pass plus the extra lanes' arithmetic. Every function follows the chain rule
-//! f(x) = f(re) + f'(re) eps; products and quotients follow the product and
-//! quotient rules.
+//! vector; a weighted-Hessian pass with `DualSVec64<2>` cost more than two passes of
+//! the scalar `Dual64`. The plain array computes the real part once for all lanes:
+//! [`crate::derivatives`] takes two tangents per pass with `Lanes<2>` on models of
+//! more than 4 joints (the 30-joint upper body's weighted Hessian: 225 us with
+//! `Dual64`, 188 us with `Lanes<2>`), while on the 2-link arm the scalar `Dual64`
+//! stays faster (1.6 against 1.9 us, despite fewer instructions). Every function
+//! follows the chain rule f(x) = f(re) + f'(re) eps; products and quotients follow
+//! the product and quotient rules.
 
 use num_dual::{DualNum, DualStruct, Mappable};
 use num_traits::{FromPrimitive, Inv, Num, One, Signed, Zero};
@@ -19,7 +21,7 @@ use std::ops::{
 };
 
 /// A dual number with `L` directions.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct Lanes<const L: usize> {
     pub re: f64,
     pub eps: [f64; L],
@@ -313,7 +315,14 @@ impl<const L: usize> fmt::Display for Lanes<L> {
     }
 }
 
-/// Comparisons look at the real part only, as num-dual's do.
+/// Comparisons look at the real part only, as num-dual's do, so that code branches
+/// as it would on f64.
+impl<const L: usize> PartialEq for Lanes<L> {
+    fn eq(&self, o: &Self) -> bool {
+        self.re == o.re
+    }
+}
+
 impl<const L: usize> PartialOrd for Lanes<L> {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         self.re.partial_cmp(&o.re)

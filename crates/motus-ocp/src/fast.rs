@@ -44,9 +44,9 @@ pub struct FastPlan {
 }
 
 /// Models up to this many joints keep each point's f64 derivative passes from its
-/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (a
-/// sixth for the 2-link arm), while for 30 joints they are a sixtieth and would
-/// cost 50 kB per point.
+/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (0.29 of
+/// 1.8 us for the 2-link arm, by the dynamics bench), while for 30 joints they are
+/// 7 of 190 us and would take some 70 kB per point.
 const KEEP_PASSES_MAX_DOF: usize = 12;
 
 /// Scratch space for the fast path, one per transcription.
