@@ -146,7 +146,7 @@ impl<const L: usize> Div<f64> for Lanes<L> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: f64) -> Self {
-        self * (1.0 / o)
+        Self::new(self.re / o, Self::each(&self.eps, |e| e / o))
     }
 }
 
@@ -487,7 +487,7 @@ mod tests {
     fn each_lane_matches_the_scalar_dual() {
         fn f<S: DualNum<Primitive = f64> + Copy>(x: S, y: S) -> S {
             let (s, c) = x.sin_cos();
-            (x * y - s / (y + 2.0)) * c.sqrt().recip() + x.powi(3) * 0.5 - y.exp().ln_1p()
+            (x * y - s / (y + 2.0)) * c.sqrt().recip() + x.powi(3) * 0.5 - y / 3.0 - y.exp().ln_1p()
                 + y.atan2(x)
                 + x.tanh() * y.powf(1.5)
         }
