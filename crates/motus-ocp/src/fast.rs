@@ -45,8 +45,8 @@ pub struct FastPlan {
 
 /// Models up to this many joints keep each point's f64 derivative passes from its
 /// Jacobian for its Hessian: there they are a sizeable share of the Hessian (0.29 of
-/// 1.8 us for the 2-link arm, by the dynamics bench), while for 30 joints they are
-/// 7 of 190 us and would take some 70 kB per point.
+/// 1.8 us for the 2-link arm, by the dynamics bench; 6 kB per point), while for 30
+/// joints they are 7 of 190 us and would take 80 kB per point.
 const KEEP_PASSES_MAX_DOF: usize = 12;
 
 /// Scratch space for the fast path, one per transcription.
@@ -87,10 +87,11 @@ impl FastWork {
         slot: usize,
         f: impl FnOnce(&mut Self) -> R,
     ) -> R {
-        if model.dof() > KEEP_PASSES_MAX_DOF {
+        self.keep_points(model, slot + 1);
+        if slot >= self.kept.len() {
+            // A model too large to keep its passes.
             return f(self);
         }
-        self.keep_points(model, slot + 1);
         self.ws.swap_point(&mut self.kept[slot]);
         let r = f(self);
         self.ws.swap_point(&mut self.kept[slot]);
