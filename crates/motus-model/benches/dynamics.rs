@@ -125,21 +125,29 @@ fn bench_model(c: &mut Criterion, name: &str) {
             )
         })
     });
-    group.bench_function("weighted gradient and Hessian", |b| {
-        b.iter(|| {
-            inverse_dynamics_weighted_gradient_hessian(
-                &model,
-                &mut ws,
-                black_box(&points[next()]),
-                &qd,
-                &qdd,
-                &[],
-                &lambda,
-                &mut g,
-                &mut h,
-            )
-        })
-    });
+    // With the f64 passes kept, the point stays: as when an interior-point iteration
+    // asks for the Hessian at the point of its Jacobian.
+    for (label, alternate) in [
+        ("weighted gradient and Hessian", true),
+        ("weighted gradient and Hessian, f64 passes kept", false),
+    ] {
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                let q = if alternate { &points[next()] } else { &q };
+                inverse_dynamics_weighted_gradient_hessian(
+                    &model,
+                    &mut ws,
+                    black_box(q),
+                    &qd,
+                    &qdd,
+                    &[],
+                    &lambda,
+                    &mut g,
+                    &mut h,
+                )
+            })
+        });
+    }
     group.bench_function(
         "first derivatives, then the Hessian at the same point",
         |b| {

@@ -102,7 +102,11 @@
 //! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
 //! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
 //! their subtree sums change), and every other joint keeps everything: each tangent
-//! pass recomputes only the subtrees and the ancestors of its joints. The qd columns
+//! pass recomputes only the subtrees and the ancestors of its joints. Joint k's own
+//! axis and motion depend only on the joints above it, so they, like the ancestors',
+//! carry no tangent: there the pass multiplies its tangent-carrying subtree sums and
+//! body by the f64 axis and motion (two products per dual product instead of three
+//! and an addition), which cut the arm's Hessian by a fifth. The qd columns
 //! need only the velocity terms (B, the momenta and u at v = S_k on the subtree of
 //! k). In all, n (or n/2) tangent passes and n velocity passes: O(n^2), the size of
 //! the result.
@@ -157,7 +161,7 @@ use crate::model::{JointKind, Model};
 use crate::spatial::{c, congruence, Real, M3, V3};
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
-use std::ops::{Add, AddAssign, Sub, SubAssign};
+use std::ops::{Add, AddAssign, Mul, Sub, SubAssign};
 
 /// Directions propagated per dual-number evaluation.
 pub const CHUNK: usize = 8;
@@ -231,17 +235,26 @@ impl<S: Real> Sv<S> {
             lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
         }
     }
-    /// Force cross product `self x* f`.
+    /// The force cross product `m x* self` for this force and a motion `m` of this
+    /// scalar type or of one it multiplies (`f64`: a motion without tangents). It
+    /// rounds as the textbook form, since `a x b = -(b x a)` exactly.
     #[inline(always)]
-    fn cross_force(&self, f: &Self) -> Self {
+    fn force_crossed_by<T: Copy>(&self, m: &Sv<T>) -> Self
+    where
+        S: Mul<T, Output = S>,
+    {
         Self {
-            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
-            lin: self.ang.cross(&f.lin),
+            ang: -self.ang.cross(&m.ang) - self.lin.cross(&m.lin),
+            lin: -self.lin.cross(&m.ang),
         }
     }
-    /// Pairing of a motion and a force vector (power).
+    /// Pairing of a motion and a force vector (power), either of them `f64`-typed
+    /// as in [`Self::force_crossed_by`].
     #[inline(always)]
-    fn dot(&self, o: &Self) -> S {
+    fn dot<T: Copy>(&self, o: &Sv<T>) -> S
+    where
+        S: Mul<T, Output = S>,
+    {
         self.ang.dot(&o.ang) + self.lin.dot(&o.lin)
     }
 }
@@ -296,34 +309,42 @@ impl<S: Real> Inertia<S> {
             io: M3::zero(),
         }
     }
-    /// Force = I * motion.
+    /// Force = I * motion, the motion as in [`Sv::force_crossed_by`].
     #[inline(always)]
-    fn apply(&self, m: &Sv<S>) -> Sv<S> {
+    fn apply<T: Copy>(&self, m: &Sv<T>) -> Sv<S>
+    where
+        S: Mul<T, Output = S>,
+    {
         Sv {
             ang: self.io.mul_vec(&m.ang) + self.h.cross(&m.lin),
-            lin: m.lin.scale(self.mass) - self.h.cross(&m.ang),
+            lin: V3(m.lin.0.map(|x| self.mass * x)) - self.h.cross(&m.ang),
         }
     }
     /// The upper-left block of B = v x* I - I v x + (. x* I v) for the motion v, with
     /// `hm` = I v: B11 = P + P^T - ([v]x [h]x + [h]x [v]x) - [n]x with P = [w]x I_O, n
     /// the angular momentum, and [v]x [h]x + [h]x [v]x = h v^T + v h^T - 2 (v . h) 1.
+    /// The motion as in [`Sv::force_crossed_by`].
     #[inline(always)]
-    fn b11(&self, v: &Sv<S>, hm: &Sv<S>) -> M3<S> {
+    fn b11<T: Copy>(&self, v: &Sv<T>, hm: &Sv<S>) -> M3<S>
+    where
+        S: Mul<T, Output = S>,
+    {
         let (io, h) = (&self.io, &self.h);
         let (w, vl) = (&v.ang, &v.lin);
+        // w x col = -(col x w), exactly.
         let cols = [
-            w.cross(&io.col(0)),
-            w.cross(&io.col(1)),
-            w.cross(&io.col(2)),
+            -io.col(0).cross(w),
+            -io.col(1).cross(w),
+            -io.col(2).cross(w),
         ];
-        let vh = vl.dot(h) * 2.0;
+        let vh = h.dot(vl) * 2.0;
         let n_x = M3::skew(&hm.ang);
         let mut b11 = M3::zero();
         for r in 0..3 {
             for col in 0..3 {
                 b11.0[r][col] = cols[col].0[r] + cols[r].0[col]
                     - h.0[r] * vl.0[col]
-                    - vl.0[r] * h.0[col]
+                    - h.0[col] * vl.0[r]
                     - n_x.0[r][col];
             }
             b11.0[r][r] += vh;
@@ -433,11 +454,14 @@ struct FrameTangent {
 
 /// How a tangent along one q_k reaches joint j: not at all (j neither below nor
 /// above k), through the subtree sums only (j a strict ancestor of k: its own axis,
-/// motion and body do not move), or fully (j below k).
+/// motion and body do not move), through its body only (j = k: its axis and motion
+/// depend on the joints above it alone, while its body turns with q_k), or fully
+/// (j strictly below k).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Reach {
     None,
     Ancestor,
+    Own,
     Below,
 }
 
@@ -523,6 +547,79 @@ struct Passes<S> {
     ancestors: Vec<Sv<S>>,
 }
 
+/// Momentum h = I v, force I a + v x* I v and B11 of one body, for a motion (v, a) of
+/// the body's scalar type or `f64` (see [`Sv::force_crossed_by`]).
+#[inline(always)]
+fn body_terms<S: Real + Mul<T, Output = S>, T: Copy>(
+    inertia: &Inertia<S>,
+    v: &Sv<T>,
+    a: &Sv<T>,
+) -> (Sv<S>, Sv<S>, M3<S>) {
+    let hm = inertia.apply(v);
+    let force = inertia.apply(a) + hm.force_crossed_by(v);
+    let b11 = inertia.b11(v, &hm);
+    (hm, force, b11)
+}
+
+/// The per-joint coefficients of the backward pass (see the module documentation).
+struct JointCoefficients<S> {
+    tau: S,
+    alpha: Sv<S>,
+    beta: V3<S>,
+    gamma: V3<S>,
+    d: Sv<S>,
+    dd: Sv<S>,
+}
+
+/// [`JointCoefficients`] of a joint with axis s and coefficients u, w (of the subtree
+/// sums' scalar type or `f64`) from the subtree's composite inertia `ic`, B11, linear
+/// momentum `hf`, net force `f` and external-force sums. The products are written
+/// with the subtree sums first so that f64 operands are allowed; they round as the
+/// textbook order does (`a x b = -(b x a)` exactly).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn joint_coefficients<S: Real + Mul<T, Output = S>, T: Copy>(
+    ic: &Inertia<S>,
+    b11: &M3<S>,
+    hf: &V3<S>,
+    f: &Sv<S>,
+    ext: Option<(&M3<S>, &V3<S>)>,
+    s: &Sv<T>,
+    u: &Sv<T>,
+    w: &Sv<T>,
+) -> JointCoefficients<S> {
+    let two = c::<S>(2.0);
+    // beta = B11^T s_ang - 2 s_lin x hf; B S = (B11 s_ang, 2 s_ang x hf), likewise B u.
+    let beta = b11.tr_mul_vec(&s.ang) + hf.cross(&s.lin).scale(two);
+    let b_u = Sv {
+        ang: b11.mul_vec(&u.ang),
+        lin: hf.cross(&u.ang).scale(-two),
+    };
+    let b_s = Sv {
+        ang: b11.mul_vec(&s.ang),
+        lin: hf.cross(&s.ang).scale(-two),
+    };
+    let mut d = f.force_crossed_by(s) - ic.apply(w) - b_u;
+    let gamma = match ext {
+        Some((ep, ef)) => {
+            d += Sv {
+                ang: ep.mul_vec(&s.ang),
+                lin: -ef.cross(&s.ang),
+            };
+            ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin)
+        }
+        None => V3::zero(),
+    };
+    JointCoefficients {
+        tau: f.dot(s),
+        alpha: ic.apply(s),
+        beta,
+        gamma,
+        d,
+        dd: b_s - ic.apply(u).scale(two),
+    }
+}
+
 impl<S: Real> Passes<S> {
     fn new(model: &Model) -> Self {
         let n = model.dof();
@@ -570,6 +667,58 @@ impl<S: Real> Passes<S> {
         }
     }
 
+    /// The axis, motion and coefficients u, w of joint j from the f64 passes.
+    #[inline(always)]
+    fn lift_motion(&mut self, j: usize, real: &Passes<f64>) {
+        self.s[j] = lift_sv(&real.s[j]);
+        self.v[j] = lift_sv(&real.v[j]);
+        self.a[j] = lift_sv(&real.a[j]);
+        self.u[j] = lift_sv(&real.u[j]);
+        self.w[j] = lift_sv(&real.w[j]);
+    }
+
+    /// Axis S_j, motion v_j, a_j and the coefficients u_j, w_j of joint j from its
+    /// parent's (set before it) and the world frames in `self.fk`.
+    #[inline(always)]
+    fn motion(&mut self, model: &Model, j: usize, qd: S, qdd: S) {
+        let joint = &model.joints[j];
+        let (z, o, vp, ap) = match joint.parent {
+            None => (
+                V3::from_f64([0.0, 0.0, 1.0]),
+                V3::zero(),
+                Sv::zero(),
+                Sv {
+                    ang: V3::zero(),
+                    lin: -V3::<S>::from_f64(model.gravity),
+                },
+            ),
+            Some(p) => (
+                self.fk.world_rotation[p].col(2),
+                self.fk.world_translation[p],
+                self.v[p],
+                self.a[p],
+            ),
+        };
+        let s = match joint.kind {
+            JointKind::Revolute => Sv {
+                ang: z,
+                lin: o.cross(&z),
+            },
+            JointKind::Prismatic => Sv {
+                ang: V3::zero(),
+                lin: z,
+            },
+        };
+        let v = vp + s.scale(qd);
+        let a = ap + s.scale(qdd) + v.cross_motion(&s).scale(qd);
+        let u = s.cross_motion(&vp);
+        self.w[j] = s.cross_motion(&ap) - u.cross_motion(&vp);
+        self.s[j] = s;
+        self.v[j] = v;
+        self.a[j] = a;
+        self.u[j] = u;
+    }
+
     /// Forward and backward passes: tau and the per-joint coefficients. With `only` =
     /// (reach, real), a tangent along q_k (see [`Reach`]) with the f64 passes `real`
     /// at the same point: unreached joints take all their values from `real`, the
@@ -594,17 +743,12 @@ impl<S: Real> Passes<S> {
         if only.is_none() {
             forward_kinematics(model, &mut self.fk, q);
         }
-        let minus_g = -V3::<S>::from_f64(model.gravity);
-        for (j, joint) in model.joints.iter().enumerate() {
+        for j in 0..n {
             if let Some((reach, real)) = only {
                 match reach[j] {
                     Reach::None => continue,
                     Reach::Ancestor => {
-                        self.s[j] = lift_sv(&real.s[j]);
-                        self.v[j] = lift_sv(&real.v[j]);
-                        self.a[j] = lift_sv(&real.a[j]);
-                        self.u[j] = lift_sv(&real.u[j]);
-                        self.w[j] = lift_sv(&real.w[j]);
+                        self.lift_motion(j, real);
                         self.ext_p[j] = M3::zero();
                         self.ext_f[j] = V3::zero();
                         self.has_ext[j] = false;
@@ -614,44 +758,15 @@ impl<S: Real> Passes<S> {
                         self.momentum[j] = V3::from_f64(real.body_momentum[j].0);
                         continue;
                     }
+                    Reach::Own => {
+                        self.lift_motion(j, real);
+                    }
                     Reach::Below => {}
                 }
             }
-            let (z, o, vp, ap) = match joint.parent {
-                None => (
-                    V3::from_f64([0.0, 0.0, 1.0]),
-                    V3::zero(),
-                    Sv::zero(),
-                    Sv {
-                        ang: V3::zero(),
-                        lin: minus_g,
-                    },
-                ),
-                Some(p) => (
-                    self.fk.world_rotation[p].col(2),
-                    self.fk.world_translation[p],
-                    self.v[p],
-                    self.a[p],
-                ),
-            };
-            let s = match joint.kind {
-                JointKind::Revolute => Sv {
-                    ang: z,
-                    lin: o.cross(&z),
-                },
-                JointKind::Prismatic => Sv {
-                    ang: V3::zero(),
-                    lin: z,
-                },
-            };
-            let v = vp + s.scale(qd[j]);
-            let a = ap + s.scale(qdd[j]) + v.cross_motion(&s).scale(qd[j]);
-            let u = s.cross_motion(&vp);
-            self.w[j] = s.cross_motion(&ap) - u.cross_motion(&vp);
-            self.s[j] = s;
-            self.v[j] = v;
-            self.a[j] = a;
-            self.u[j] = u;
+            if !matches!(only, Some((r, _)) if r[j] == Reach::Own) {
+                self.motion(model, j, qd[j], qdd[j]);
+            }
             self.ext_p[j] = M3::zero();
             self.ext_f[j] = V3::zero();
             self.has_ext[j] = false;
@@ -671,7 +786,7 @@ impl<S: Real> Passes<S> {
                 self.body[j]
             } else {
                 let rot = &self.fk.world_rotation[j];
-                let com = rot.mul_vec(&V3::from_f64(link.com)) + self.fk.world_translation[j];
+                let com = rot.mul_vec(&V3(link.com)) + self.fk.world_translation[j];
                 let mass = c::<S>(link.mass);
                 // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
                 let mut io = congruence(rot, &M3::from_f64(link.inertia));
@@ -685,9 +800,13 @@ impl<S: Real> Passes<S> {
                 let h = com.scale(mass);
                 Inertia { mass, h, io }
             };
-            let hm = inertia.apply(&v);
-            let force = inertia.apply(&a) + v.cross_force(&hm);
-            let b11 = inertia.b11(&v, &hm);
+            let (hm, force, b11) = match only {
+                // The motion has no tangent: f64 operands save a third of the work.
+                Some((r, real)) if r[j] == Reach::Own => {
+                    body_terms(&inertia, &real.v[j], &real.a[j])
+                }
+                _ => body_terms(&inertia, &self.v[j], &self.a[j]),
+            };
             self.force[j] = force;
             self.body_force[j] = force;
             self.b11[j] = b11;
@@ -763,34 +882,24 @@ impl<S: Real> Passes<S> {
                     _ => continue,
                 }
             } else {
-                let (s, u, f) = (&axes[j], &us[j], &force[j]);
-                tau[j] = s.dot(f);
+                let ext = has_ext[j].then(|| (&ext_p[j], &ext_f[j]));
+                let (ic, b11, hf, f) = (&inertia[j], &b11s[j], &momentum[j], &force[j]);
+                let k = match only {
+                    // Axis and motion without tangent, as in the forward pass.
+                    Some((r, real)) if matches!(r[j], Reach::Own | Reach::Ancestor) => {
+                        joint_coefficients(ic, b11, hf, f, ext, &real.s[j], &real.u[j], &real.w[j])
+                    }
+                    _ => joint_coefficients(ic, b11, hf, f, ext, &axes[j], &us[j], &ws[j]),
+                };
+                tau[j] = k.tau;
                 if joint.stiffness != 0.0 {
                     tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
                 }
-                let (ic, b11, hf) = (&inertia[j], &b11s[j], &momentum[j]);
-                alpha[j] = ic.apply(s);
-                beta[j] = b11.tr_mul_vec(&s.ang) - s.lin.cross(hf).scale(c(2.0));
-                let b_u = Sv {
-                    ang: b11.mul_vec(&u.ang),
-                    lin: u.ang.cross(hf).scale(c(2.0)),
-                };
-                let b_s = Sv {
-                    ang: b11.mul_vec(&s.ang),
-                    lin: s.ang.cross(hf).scale(c(2.0)),
-                };
-                d[j] = s.cross_force(f) - ic.apply(&ws[j]) - b_u;
-                dd[j] = b_s - ic.apply(u).scale(c(2.0));
-                if has_ext[j] {
-                    let (ep, ef) = (&ext_p[j], &ext_f[j]);
-                    gamma[j] = ep.tr_mul_vec(&s.ang) + ef.cross(&s.lin);
-                    d[j] += Sv {
-                        ang: ep.mul_vec(&s.ang),
-                        lin: s.ang.cross(ef),
-                    };
-                } else {
-                    gamma[j] = V3::zero();
-                }
+                alpha[j] = k.alpha;
+                beta[j] = k.beta;
+                gamma[j] = k.gamma;
+                d[j] = k.d;
+                dd[j] = k.dd;
             }
             if let Some(p) = joint.parent {
                 // p < j: split the arrays to add child j into parent p in place.
@@ -1404,7 +1513,13 @@ fn q_columns<T: Tangents>(
                 t.below[j][l] = below;
                 any |= below;
             }
-            t.reach[j] = if any { Reach::Below } else { Reach::None };
+            // Only its own lane's joint: its axis and motion have no tangent.
+            let own = any && (0..used).all(|l| !t.below[j][l] || j == k0 + l);
+            t.reach[j] = match (any, own) {
+                (false, _) => Reach::None,
+                (true, true) => Reach::Own,
+                (true, false) => Reach::Below,
+            };
         }
         for k in k0..k0 + used {
             let mut a = model.joints[k].parent;
@@ -1454,7 +1569,7 @@ fn q_columns<T: Tangents>(
             let along = |f: fn(&FrameTangent, usize, usize) -> f64, i: usize, c: usize| {
                 move |l: usize| lane[l].as_ref().map_or(0.0, |d| f(d, i, c))
             };
-            if *reach == Reach::Below {
+            if matches!(reach, Reach::Own | Reach::Below) {
                 let bd = &mut t.passes.body[j];
                 bd.mass = T::from(b.mass);
                 for i in 0..3 {

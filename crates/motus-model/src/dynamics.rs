@@ -314,7 +314,7 @@ pub fn forward_kinematics<S: Real>(model: &Model, data: &mut Data<S>, q: &[S]) {
 
 /// World position of a point fixed on `link` (eq. 4). Needs [`forward_kinematics`].
 pub fn point_position<S: Real>(data: &Data<S>, link: usize, point: &[f64; 3]) -> V3<S> {
-    data.world_translation[link] + data.world_rotation[link].mul_vec(&V3::from_f64(*point))
+    data.world_translation[link] + data.world_rotation[link].mul_vec(&V3(*point))
 }
 
 /// World z axis and origin of the frame a joint moves in (its parent's frame).
@@ -555,7 +555,7 @@ fn rnea<S: Real, const PLACE: bool>(
         // World -> frame(k) -> k': Rx(alpha_k), origin (a_k, 0, 0).
         let force = f
             .twist
-            .rot(data.world_rotation[k].tr_mul_vec(&V3::from_f64(ext.force)));
+            .rot(data.world_rotation[k].tr_mul_vec(&V3(ext.force)));
         let p = f.twist.rot(V3::<S>::from_f64(ext.point)) + V3::from_f64([f.a, 0.0, 0.0]);
         data.force[k].0 -= p.cross(&force);
         data.force[k].1 -= force;

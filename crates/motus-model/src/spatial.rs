@@ -39,12 +39,20 @@ impl<S: Real> V3<S> {
     pub fn from_f64(v: [f64; 3]) -> Self {
         V3([c(v[0]), c(v[1]), c(v[2])])
     }
+    /// `self . o`, for `o` of this scalar type or of one it multiplies (`f64`).
     #[inline(always)]
-    pub fn dot(&self, o: &Self) -> S {
+    pub fn dot<T: Copy>(&self, o: &V3<T>) -> S
+    where
+        S: Mul<T, Output = S>,
+    {
         self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
     }
+    /// `self x o`, for `o` as in [`Self::dot`].
     #[inline(always)]
-    pub fn cross(&self, o: &Self) -> Self {
+    pub fn cross<T: Copy>(&self, o: &V3<T>) -> Self
+    where
+        S: Mul<T, Output = S>,
+    {
         let a = &self.0;
         let b = &o.0;
         V3([
@@ -157,8 +165,12 @@ impl<S: Real> M3<S> {
         }
         r
     }
+    /// `self v`, for `v` as in [`V3::dot`].
     #[inline(always)]
-    pub fn mul_vec(&self, v: &V3<S>) -> V3<S> {
+    pub fn mul_vec<T: Copy>(&self, v: &V3<T>) -> V3<S>
+    where
+        S: Mul<T, Output = S>,
+    {
         let m = &self.0;
         let v = &v.0;
         V3([
@@ -169,7 +181,10 @@ impl<S: Real> M3<S> {
     }
     /// `self^T v`.
     #[inline(always)]
-    pub fn tr_mul_vec(&self, v: &V3<S>) -> V3<S> {
+    pub fn tr_mul_vec<T: Copy>(&self, v: &V3<T>) -> V3<S>
+    where
+        S: Mul<T, Output = S>,
+    {
         let m = &self.0;
         let v = &v.0;
         V3([
