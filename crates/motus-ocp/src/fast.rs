@@ -25,6 +25,7 @@ use motus_model::derivatives::{
     PointPasses,
 };
 use num_dual::Dual2_64;
+use std::sync::Arc;
 
 /// Precomputed maps of one point block.
 #[derive(Debug, Clone)]
@@ -36,11 +37,58 @@ pub struct FastPlan {
     tau: Option<usize>,
     /// For each w entry, its form over the block's local variables.
     forms: Vec<Vec<(usize, f64)>>,
+    /// H_x = A^T H_w A as a list of terms, shared by the blocks with equal forms.
+    chain: Arc<[ChainTerm]>,
     effort: Option<(f64, Vec<f64>)>,
     displacement: Option<(f64, Vec<f64>)>,
     discomfort: Option<(f64, Vec<f64>)>,
     /// (q^N, q^L, q^U) of every joint.
     joints: Vec<(f64, f64, f64)>,
+}
+
+/// One term of the packed lower triangle of H_x = A^T H_w A, where w = A x.
+#[derive(Debug, Clone, Copy)]
+struct ChainTerm {
+    /// Index into the row-major H_w, of an entry (a, b) with a >= b.
+    hw: usize,
+    /// Index into the packed lower triangle of H_x.
+    hx: usize,
+    coefficient: f64,
+}
+
+/// The terms of H_x = A^T H_w A for the forms (the rows of A) over `inputs` local
+/// variables: H_x[m][k] = sum over (a, b) of A[a][m] A[b][k] H_w[a][b], for m >= k,
+/// with H_w symmetric (each (a, b) and (b, a) read as H_w[max][min]) and equal
+/// (H_w entry, H_x entry) pairs merged.
+fn chain_terms(forms: &[Vec<(usize, f64)>]) -> Vec<ChainTerm> {
+    let wd = forms.len();
+    let mut terms = Vec::new();
+    for (a, fa) in forms.iter().enumerate() {
+        for (b, fb) in forms.iter().enumerate() {
+            let hw = a.max(b) * wd + a.min(b);
+            for &(m, ca) in fa {
+                for &(k, cb) in fb {
+                    if m >= k {
+                        terms.push(ChainTerm {
+                            hw,
+                            hx: m * (m + 1) / 2 + k,
+                            coefficient: ca * cb,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    terms.sort_unstable_by_key(|t| (t.hw, t.hx));
+    let mut merged: Vec<ChainTerm> = Vec::with_capacity(terms.len());
+    for t in terms {
+        match merged.last_mut() {
+            Some(last) if (last.hw, last.hx) == (t.hw, t.hx) => last.coefficient += t.coefficient,
+            _ => merged.push(t),
+        }
+    }
+    merged.retain(|t| t.coefficient != 0.0);
+    merged
 }
 
 /// Models up to this many joints keep each point's f64 derivative passes from its
@@ -69,9 +117,8 @@ pub struct FastWork {
     hw: Vec<f64>,
     mu: Vec<f64>,
     tau: Vec<f64>,
-    /// diag(f) dtau, and H_w A (width x local variables).
+    /// diag(f) dtau.
     scaled: Vec<f64>,
-    hwa: Vec<f64>,
     /// dz/dw on the diagonal (1, 1/T, 1/T^2 per block) and dz/dT.
     zs: Vec<f64>,
     zt: Vec<f64>,
@@ -128,7 +175,6 @@ impl FastWork {
             mu: vec![],
             tau: vec![],
             scaled: vec![],
-            hwa: vec![],
             zs: vec![],
             zt: vec![],
         }
@@ -136,8 +182,10 @@ impl FastWork {
 }
 
 impl FastPlan {
-    /// The plan of a block, or None when the block needs the generic path.
-    pub fn new(block: &PointBlock) -> Option<Self> {
+    /// The plan of a block, or None when the block needs the generic path. A block
+    /// with the forms of `previous` (as the interior points of a uniform grid have)
+    /// shares its H_x terms.
+    pub fn new(block: &PointBlock, previous: Option<&FastPlan>) -> Option<Self> {
         let p = &block.problem;
         let n = p.model.dof();
         if !block.outputs.point_coords.is_empty() || block.q.len() != n {
@@ -167,6 +215,10 @@ impl FastPlan {
             width: forms.len(),
             time,
             tau,
+            chain: match previous {
+                Some(p) if p.forms == forms => p.chain.clone(),
+                _ => chain_terms(&forms).into(),
+            },
             forms,
             effort,
             displacement,
@@ -471,29 +523,9 @@ impl FastPlan {
             }
             fw.gz = grad;
         }
-        // H_x = A^T (H_w A), lower triangle packed: H_w A first (wd x ni, each form a
-        // few terms), then each row m of H_x from the w entries whose forms hold m.
-        let ni = block.inputs;
-        fw.hwa.clear();
-        fw.hwa.resize(wd * ni, 0.0);
-        for (a, row) in fw.hwa.chunks_exact_mut(ni).enumerate() {
-            for (b, form) in self.forms.iter().enumerate() {
-                let h = fw.hw[a * wd + b];
-                if h != 0.0 {
-                    for &(k, cb) in form {
-                        row[k] += h * cb;
-                    }
-                }
-            }
-        }
-        for (a, form) in self.forms.iter().enumerate() {
-            let row = &fw.hwa[a * ni..(a + 1) * ni];
-            for &(m, ca) in form {
-                let out = &mut hess[m * (m + 1) / 2..][..=m];
-                out.iter_mut()
-                    .zip(&row[..=m])
-                    .for_each(|(o, &t)| *o += ca * t);
-            }
+        // H_x = A^T H_w A, lower triangle packed.
+        for t in self.chain.iter() {
+            hess[t.hx] += t.coefficient * fw.hw[t.hw];
         }
     }
 }

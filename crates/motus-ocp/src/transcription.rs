@@ -439,7 +439,8 @@ impl Transcription {
                         objective_weight,
                     },
                 };
-                let fast = FastPlan::new(&block);
+                let previous = blocks.last().and_then(|b: &Block| b.fast.as_ref());
+                let fast = FastPlan::new(&block, previous);
                 let (block, premap) = if fast.is_none() {
                     let (block, forms) = state_premapped(block);
                     (block, Some(forms))
