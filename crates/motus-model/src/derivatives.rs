@@ -1566,6 +1566,8 @@ fn q_columns<T: Tangents>(
                     }),
                 });
             }
+            // By reference: a `move` closure would copy the lanes into every seed.
+            let lane = &lane;
             let along = |f: fn(&FrameTangent, usize, usize) -> f64, i: usize, c: usize| {
                 move |l: usize| lane[l].as_ref().map_or(0.0, |d| f(d, i, c))
             };

@@ -355,9 +355,13 @@ impl Kkt {
     fn new(problem: &Problem) -> Self {
         let (n, m) = (problem.n, problem.m);
         let (fixed, rows) = (problem.fixed(), problem.rows());
-        let mut entries: Vec<(usize, usize)> = (0..n + m).map(|i| (i, i)).collect();
-        let mut hess_index = Vec::new();
-        for &(r, c) in problem.hess_rows.as_deref().unwrap_or(&[]) {
+        let hess_rows = problem.hess_rows.as_deref().unwrap_or(&[]);
+        // Sized at once: growing by doubling would touch (and fault in) twice the memory.
+        let mut entries: Vec<(usize, usize)> =
+            Vec::with_capacity(n + m + hess_rows.len() + problem.jac.len());
+        entries.extend((0..n + m).map(|i| (i, i)));
+        let mut hess_index = Vec::with_capacity(hess_rows.len());
+        for &(r, c) in hess_rows {
             if fixed[r] || fixed[c] {
                 hess_index.push(None);
             } else {
@@ -365,7 +369,7 @@ impl Kkt {
                 entries.push((r, c));
             }
         }
-        let mut jac_index = Vec::new();
+        let mut jac_index = Vec::with_capacity(problem.jac.len());
         for &(r, c) in &problem.jac {
             if fixed[c] || rows[r] == Row::Free {
                 jac_index.push(None);
