@@ -227,6 +227,14 @@ impl<S: Real> Sv<S> {
             lin: self.lin.scale(s),
         }
     }
+    /// As [`V3::scale_f64`].
+    #[inline(always)]
+    fn scale_f64(&self, s: f64) -> Self {
+        Self {
+            ang: self.ang.scale_f64(s),
+            lin: self.lin.scale_f64(s),
+        }
+    }
     /// Motion cross product `self x m`.
     #[inline(always)]
     fn cross_motion(&self, m: &Self) -> Self {
@@ -988,10 +996,10 @@ impl<S: Real> Passes<S> {
             self.sum_gamma[j] = V3::zero();
         }
         for j in (0..n).rev() {
-            let l = c::<S>(lambda[j]);
-            self.sum_alpha[j] += self.alpha[j].scale(l);
-            self.sum_beta[j] += self.beta[j].scale(l);
-            self.sum_gamma[j] += self.gamma[j].scale(l);
+            let l = lambda[j];
+            self.sum_alpha[j] += self.alpha[j].scale_f64(l);
+            self.sum_beta[j] += self.beta[j].scale_f64(l);
+            self.sum_gamma[j] += self.gamma[j].scale_f64(l);
             if let Some(p) = model.joints[j].parent {
                 let (sa, sb, sg) = (self.sum_alpha[j], self.sum_beta[j], self.sum_gamma[j]);
                 self.sum_alpha[p] += sa;
@@ -999,11 +1007,10 @@ impl<S: Real> Passes<S> {
                 self.sum_gamma[p] += sg;
             }
         }
-        let two = c::<S>(2.0);
         for (k, joint) in model.joints.iter().enumerate() {
             let anc = match joint.parent {
                 None => Sv::zero(),
-                Some(p) => self.ancestors[p] + self.s[p].scale(c(lambda[p])),
+                Some(p) => self.ancestors[p] + self.s[p].scale_f64(lambda[p]),
             };
             self.ancestors[k] = anc;
             let s = &self.s[k];
@@ -1014,7 +1021,7 @@ impl<S: Real> Passes<S> {
                 gq += joint.stiffness * lambda[k];
             }
             g[k] = gq;
-            g[n + k] = sb.dot(&s.ang) - sa.dot(&self.u[k]) * two + anc.dot(&self.dd[k]);
+            g[n + k] = sb.dot(&s.ang) - sa.dot(&self.u[k]) * 2.0 + anc.dot(&self.dd[k]);
             g[2 * n + k] = sa.dot(s) + anc.dot(&self.alpha[k]);
         }
     }

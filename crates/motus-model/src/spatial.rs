@@ -65,6 +65,12 @@ impl<S: Real> V3<S> {
     pub fn scale(&self, s: S) -> Self {
         V3([self.0[0] * s, self.0[1] * s, self.0[2] * s])
     }
+    /// `self s` for a constant: for dual numbers two products per entry where
+    /// [`Self::scale`] by `c(s)` takes three and an addition.
+    #[inline(always)]
+    pub fn scale_f64(&self, s: f64) -> Self {
+        V3([self.0[0] * s, self.0[1] * s, self.0[2] * s])
+    }
     #[inline(always)]
     pub fn norm_squared(&self) -> S {
         self.dot(self)
