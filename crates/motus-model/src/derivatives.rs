@@ -98,7 +98,7 @@
 //! ```
 //!
 //! A tangent along q_k turns the subtree of k rigidly with the twist S_k =
-//! (omega, nu): dR = [omega]x R, dt = omega x t + nu for its frames and
+//! (omega, nu): `dR = [omega]x R`, `dt = omega x t + nu` for its frames and
 //! dI = S_k x* I - I S_k x for its bodies, taken from the f64 pass without
 //! trigonometry. The strict ancestors of k keep their axes, motions and bodies (only
 //! their subtree sums change), and every other joint keeps everything: each tangent
@@ -124,22 +124,28 @@
 //!
 //! ```text
 //!                                               upper_body (30 DOF)   two_link_arm
-//! forward kinematics                            0.48 us               0.03 us
-//! RNEA                                          0.98 us               0.07 us
-//! CRBA                                          1.8 us                0.04 us
-//! forward dynamics                              4.8 us                0.14 us
-//! RNEA + first derivatives (analytic)           7.2 us                0.29 us
-//! RNEA + first derivatives (Dual AD)            0.18 ms               2.6 us
+//! forward kinematics                            0.47 us               0.03 us
+//! RNEA                                          1.1 us                0.07 us
+//! CRBA                                          2.0 us                0.04 us
+//! forward dynamics                              5.0 us                0.13 us
+//! RNEA + first derivatives (analytic)           7.4 us                0.27 us
+//! RNEA + first derivatives (Dual AD)            0.20 ms               2.5 us
 //! weighted gradient (O(n))                      3.5 us                0.28 us
-//! weighted Hessian (tangents, as above)         0.18 ms               1.7 us
+//! weighted Hessian (tangents, as above)         0.17 ms               1.4 us
+//! weighted gradient and Hessian, f64 passes
+//!   kept (as an interior-point iteration asks)  0.17 ms               1.1 us
 //! first derivatives, then the Hessian at the
-//!   same point (the f64 pass kept)              0.19 ms               1.8 us
-//! weighted Hessian (before: one Dual64 tangent
-//!   per pass for every model; interleaved runs) 0.23 ms               1.6 us
-//! weighted Hessian (hyper-dual reference)       22 ms                 37 us
+//!   same point                                  0.18 ms               1.4 us
+//! weighted Hessian (hyper-dual reference)       26 ms                 36 us
 //! ```
 //!
-//! The analytic first derivatives cost about 8 RNEAs; chunked dual numbers through
+//! The tangent passes' f64 axes and motions (above) took the arm's Hessian with kept
+//! passes from 1.5 to 1.1 us and the upper body's from 184 to 173 us (medians of
+//! interleaved runs of both builds). Of the arm's 1.1 us, the two tangent passes take
+//! about 0.6, their weighted gradients 0.2 and the rest (seeding, qd columns,
+//! symmetry) 0.3.
+//!
+//! The analytic first derivatives cost about 7 RNEAs; chunked dual numbers through
 //! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The
 //! weighted Hessian costs about 50 weighted gradients for n = 30.
 //!

@@ -56,8 +56,8 @@ struct ChainTerm {
     coefficient: f64,
 }
 
-/// The terms of H_x = A^T H_w A for the forms (the rows of A) over `inputs` local
-/// variables: H_x[m][k] = sum over (a, b) of A[a][m] A[b][k] H_w[a][b], for m >= k,
+/// The terms of H_x = A^T H_w A for the forms (the rows of A, over the block's local
+/// variables): H_x[m][k] = sum over (a, b) of A[a][m] A[b][k] H_w[a][b], for m >= k,
 /// with H_w symmetric (each (a, b) and (b, a) read as H_w[max][min]) and equal
 /// (H_w entry, H_x entry) pairs merged.
 fn chain_terms(forms: &[Vec<(usize, f64)>]) -> Vec<ChainTerm> {
@@ -92,9 +92,9 @@ fn chain_terms(forms: &[Vec<(usize, f64)>]) -> Vec<ChainTerm> {
 }
 
 /// Models up to this many joints keep each point's f64 derivative passes from its
-/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (0.29 of
-/// 1.8 us for the 2-link arm, by the dynamics bench; 6 kB per point), while for 30
-/// joints they are 7 of 190 us and would take 80 kB per point.
+/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (0.28 of
+/// 1.4 us for the 2-link arm, by the dynamics bench; 6 kB per point), while for 30
+/// joints they are 7 of 178 us and would take 80 kB per point.
 const KEEP_PASSES_MAX_DOF: usize = 12;
 
 /// Scratch space for the fast path, one per transcription.
