@@ -37,14 +37,22 @@ pub struct FastPlan {
     tau: Option<usize>,
     /// For each w entry, its form over the block's local variables.
     forms: Vec<Vec<(usize, f64)>>,
-    /// H_x = A^T H_w A as a list of terms, shared by the blocks with equal forms.
-    chain: Arc<[ChainTerm]>,
+    /// H_x = A^T H_w A as a list of terms, shared by the blocks with equal forms; only
+    /// for forms with few terms (see [`CHAIN_TERMS_MAX`]).
+    chain: Option<Arc<[ChainTerm]>>,
     effort: Option<(f64, Vec<f64>)>,
     displacement: Option<(f64, Vec<f64>)>,
     discomfort: Option<(f64, Vec<f64>)>,
     /// (q^N, q^L, q^U) of every joint.
     joints: Vec<(f64, f64, f64)>,
 }
+
+/// Forms with up to this many H_x terms (an upper bound: the squared number of form
+/// terms, halved) are chained through a list of terms. Central differences on the arm
+/// have about 110, and the list halves that part of the arm's Hessian; the dense forms
+/// of a B-spline on 30 joints would have some 65,000 distinct per block, slower to
+/// build and to stream through than the two products H_w A and A^T (H_w A).
+const CHAIN_TERMS_MAX: usize = 2048;
 
 /// One term of the packed lower triangle of H_x = A^T H_w A, where w = A x.
 #[derive(Debug, Clone, Copy)]
@@ -117,8 +125,9 @@ pub struct FastWork {
     hw: Vec<f64>,
     mu: Vec<f64>,
     tau: Vec<f64>,
-    /// diag(f) dtau.
+    /// diag(f) dtau, and H_w A (width x local variables).
     scaled: Vec<f64>,
+    hwa: Vec<f64>,
     /// dz/dw on the diagonal (1, 1/T, 1/T^2 per block) and dz/dT.
     zs: Vec<f64>,
     zt: Vec<f64>,
@@ -175,6 +184,7 @@ impl FastWork {
             mu: vec![],
             tau: vec![],
             scaled: vec![],
+            hwa: vec![],
             zs: vec![],
             zt: vec![],
         }
@@ -217,7 +227,10 @@ impl FastPlan {
             tau,
             chain: match previous {
                 Some(p) if p.forms == forms => p.chain.clone(),
-                _ => chain_terms(&forms).into(),
+                _ => {
+                    let terms: usize = forms.iter().map(Vec::len).sum();
+                    (terms * terms / 2 <= CHAIN_TERMS_MAX).then(|| chain_terms(&forms).into())
+                }
             },
             forms,
             effort,
@@ -524,8 +537,40 @@ impl FastPlan {
             fw.gz = grad;
         }
         // H_x = A^T H_w A, lower triangle packed.
-        for t in self.chain.iter() {
+        let Some(chain) = &self.chain else {
+            return self.chain_by_products(block, hess, fw);
+        };
+        for t in chain.iter() {
             hess[t.hx] += t.coefficient * fw.hw[t.hw];
+        }
+    }
+
+    /// H_x = A^T (H_w A), lower triangle packed, for forms with many terms: H_w A first
+    /// (wd x ni, each form a few terms), then each row m of H_x from the w entries whose
+    /// forms hold m.
+    fn chain_by_products(&self, block: &PointBlock, hess: &mut [f64], fw: &mut FastWork) {
+        let wd = self.width;
+        let ni = block.inputs;
+        fw.hwa.clear();
+        fw.hwa.resize(wd * ni, 0.0);
+        for (a, row) in fw.hwa.chunks_exact_mut(ni).enumerate() {
+            for (b, form) in self.forms.iter().enumerate() {
+                let h = fw.hw[a * wd + b];
+                if h != 0.0 {
+                    for &(k, cb) in form {
+                        row[k] += h * cb;
+                    }
+                }
+            }
+        }
+        for (a, form) in self.forms.iter().enumerate() {
+            let row = &fw.hwa[a * ni..(a + 1) * ni];
+            for &(m, ca) in form {
+                let out = &mut hess[m * (m + 1) / 2..][..=m];
+                out.iter_mut()
+                    .zip(&row[..=m])
+                    .for_each(|(o, &t)| *o += ca * t);
+            }
         }
     }
 }
