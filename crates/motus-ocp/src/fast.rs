@@ -47,11 +47,12 @@ pub struct FastPlan {
     joints: Vec<(f64, f64, f64)>,
 }
 
-/// Forms with up to this many H_x terms (an upper bound: the squared number of form
-/// terms, halved) are chained through a list of terms. Central differences on the arm
-/// have about 110, and the list halves that part of the arm's Hessian; the dense forms
-/// of a B-spline on 30 joints would have some 65,000 distinct per block, slower to
-/// build and to stream through than the two products H_w A and A^T (H_w A).
+/// Forms with up to this many H_x terms (bounded by the squared number of form terms,
+/// halved) are chained through a list of terms. Central differences on the arm have
+/// at most 112 (15 form terms), and the list took 0.9e6 of the 39e6 instructions of
+/// the arm's DC-CD solve at N = 50; a B-spline on 30 joints (360 form terms) has up to
+/// 64,800 per block, each block its own, and there the list was slower to build and
+/// to stream through than the two products H_w A and A^T (H_w A).
 const CHAIN_TERMS_MAX: usize = 2048;
 
 /// One term of the packed lower triangle of H_x = A^T H_w A, where w = A x.
@@ -537,40 +538,50 @@ impl FastPlan {
             fw.gz = grad;
         }
         // H_x = A^T H_w A, lower triangle packed.
-        let Some(chain) = &self.chain else {
-            return self.chain_by_products(block, hess, fw);
-        };
-        for t in chain.iter() {
-            hess[t.hx] += t.coefficient * fw.hw[t.hw];
+        match &self.chain {
+            Some(chain) => add_chain_terms(chain, &fw.hw, hess),
+            None => add_chain_products(&self.forms, block.inputs, &fw.hw, &mut fw.hwa, hess),
         }
     }
+}
 
-    /// H_x = A^T (H_w A), lower triangle packed, for forms with many terms: H_w A first
-    /// (wd x ni, each form a few terms), then each row m of H_x from the w entries whose
-    /// forms hold m.
-    fn chain_by_products(&self, block: &PointBlock, hess: &mut [f64], fw: &mut FastWork) {
-        let wd = self.width;
-        let ni = block.inputs;
-        fw.hwa.clear();
-        fw.hwa.resize(wd * ni, 0.0);
-        for (a, row) in fw.hwa.chunks_exact_mut(ni).enumerate() {
-            for (b, form) in self.forms.iter().enumerate() {
-                let h = fw.hw[a * wd + b];
-                if h != 0.0 {
-                    for &(k, cb) in form {
-                        row[k] += h * cb;
-                    }
+/// Adds the packed H_x = A^T H_w A of the listed terms into `hess`.
+fn add_chain_terms(chain: &[ChainTerm], hw: &[f64], hess: &mut [f64]) {
+    for t in chain {
+        hess[t.hx] += t.coefficient * hw[t.hw];
+    }
+}
+
+/// Adds the packed H_x = A^T (H_w A) into `hess`, for forms with many terms: H_w A
+/// first (into `hwa`, wd x ni, each form a few terms), then each row m of H_x from the
+/// w entries whose forms hold m.
+fn add_chain_products(
+    forms: &[Vec<(usize, f64)>],
+    ni: usize,
+    hw: &[f64],
+    hwa: &mut Vec<f64>,
+    hess: &mut [f64],
+) {
+    let wd = forms.len();
+    hwa.clear();
+    hwa.resize(wd * ni, 0.0);
+    for (a, row) in hwa.chunks_exact_mut(ni).enumerate() {
+        for (b, form) in forms.iter().enumerate() {
+            let h = hw[a * wd + b];
+            if h != 0.0 {
+                for &(k, cb) in form {
+                    row[k] += h * cb;
                 }
             }
         }
-        for (a, form) in self.forms.iter().enumerate() {
-            let row = &fw.hwa[a * ni..(a + 1) * ni];
-            for &(m, ca) in form {
-                let out = &mut hess[m * (m + 1) / 2..][..=m];
-                out.iter_mut()
-                    .zip(&row[..=m])
-                    .for_each(|(o, &t)| *o += ca * t);
-            }
+    }
+    for (a, form) in forms.iter().enumerate() {
+        let row = &hwa[a * ni..(a + 1) * ni];
+        for &(m, ca) in form {
+            let out = &mut hess[m * (m + 1) / 2..][..=m];
+            out.iter_mut()
+                .zip(&row[..=m])
+                .for_each(|(o, &t)| *o += ca * t);
         }
     }
 }
@@ -619,4 +630,49 @@ fn objective_with(
         }
     }
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic generator of values in [-1, 1).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    #[test]
+    fn listed_terms_equal_the_two_products() {
+        let mut state = 7;
+        // Forms of 1 to `width` terms over `ni` local variables, some shared.
+        for (wd, ni, width) in [(9, 9, 3), (12, 20, 4), (7, 5, 2)] {
+            let forms: Vec<Vec<(usize, f64)>> = (0..wd)
+                .map(|a| {
+                    (0..1 + a % width)
+                        .map(|t| ((a * 3 + t * 2) % ni, uniform(&mut state)))
+                        .collect()
+                })
+                .collect();
+            let mut hw = vec![0.0; wd * wd];
+            for a in 0..wd {
+                for b in 0..=a {
+                    let v = uniform(&mut state);
+                    hw[a * wd + b] = v;
+                    hw[b * wd + a] = v;
+                }
+            }
+            let packed = ni * (ni + 1) / 2;
+            let (mut listed, mut products) = (vec![0.0; packed], vec![0.0; packed]);
+            add_chain_terms(&chain_terms(&forms), &hw, &mut listed);
+            add_chain_products(&forms, ni, &hw, &mut Vec::new(), &mut products);
+            let scale = products.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (k, (l, p)) in listed.iter().zip(&products).enumerate() {
+                assert!((l - p).abs() <= 1e-14 * scale, "entry {k}: {l} against {p}");
+            }
+            assert!(products.iter().any(|v| *v != 0.0));
+        }
+    }
 }

@@ -356,7 +356,7 @@ impl Kkt {
         let (n, m) = (problem.n, problem.m);
         let (fixed, rows) = (problem.fixed(), problem.rows());
         let hess_rows = problem.hess_rows.as_deref().unwrap_or(&[]);
-        // Sized at once: growing by doubling would touch (and fault in) twice the memory.
+        // Sized at once: growing by doubling reallocates, copies and touches fresh memory.
         let mut entries: Vec<(usize, usize)> =
             Vec::with_capacity(n + m + hess_rows.len() + problem.jac.len());
         entries.extend((0..n + m).map(|i| (i, i)));
