@@ -451,9 +451,10 @@ impl Tangents for Dual64 {
 
 /// Models up to this many joints take their tangents one per pass in `Dual64`, larger
 /// ones two per pass in `Lanes<2>`. Criterion on this machine: the 2-link arm's
-/// weighted Hessian takes 1.6 us with `Dual64` and 1.9 us with `Lanes<2>` (fewer
-/// instructions, lower throughput), the 30-joint upper body 225 us and 188 us.
-/// Sizes in between were not measured.
+/// weighted Hessian at kept passes takes 1.06 us with `Dual64` and 1.56 us with
+/// `Lanes<2>` (fewer instructions, lower throughput); the 30-joint upper body's took
+/// 225 us and 188 us (measured before the f64 motions of the tangent passes). Sizes in
+/// between were not measured.
 const SCALAR_TANGENTS_MAX_DOF: usize = 4;
 
 /// The rigid-motion tangent of one joint's frame and body along one q_k (see
@@ -602,16 +603,15 @@ fn joint_coefficients<S: Real + Mul<T, Output = S>, T: Copy>(
     u: &Sv<T>,
     w: &Sv<T>,
 ) -> JointCoefficients<S> {
-    let two = c::<S>(2.0);
     // beta = B11^T s_ang - 2 s_lin x hf; B S = (B11 s_ang, 2 s_ang x hf), likewise B u.
-    let beta = b11.tr_mul_vec(&s.ang) + hf.cross(&s.lin).scale(two);
+    let beta = b11.tr_mul_vec(&s.ang) + hf.cross(&s.lin).scale_f64(2.0);
     let b_u = Sv {
         ang: b11.mul_vec(&u.ang),
-        lin: hf.cross(&u.ang).scale(-two),
+        lin: hf.cross(&u.ang).scale_f64(-2.0),
     };
     let b_s = Sv {
         ang: b11.mul_vec(&s.ang),
-        lin: hf.cross(&s.ang).scale(-two),
+        lin: hf.cross(&s.ang).scale_f64(-2.0),
     };
     let mut d = f.force_crossed_by(s) - ic.apply(w) - b_u;
     let gamma = match ext {
@@ -630,7 +630,7 @@ fn joint_coefficients<S: Real + Mul<T, Output = S>, T: Copy>(
         beta,
         gamma,
         d,
-        dd: b_s - ic.apply(u).scale(two),
+        dd: b_s - ic.apply(u).scale_f64(2.0),
     }
 }
 
@@ -694,7 +694,7 @@ impl<S: Real> Passes<S> {
     /// Axis S_j, motion v_j, a_j and the coefficients u_j, w_j of joint j from its
     /// parent's (set before it) and the world frames in `self.fk`.
     #[inline(always)]
-    fn motion(&mut self, model: &Model, j: usize, qd: S, qdd: S) {
+    fn motion(&mut self, model: &Model, j: usize, qd: f64, qdd: f64) {
         let joint = &model.joints[j];
         let (z, o, vp, ap) = match joint.parent {
             None => (
@@ -723,8 +723,8 @@ impl<S: Real> Passes<S> {
                 lin: z,
             },
         };
-        let v = vp + s.scale(qd);
-        let a = ap + s.scale(qdd) + v.cross_motion(&s).scale(qd);
+        let v = vp + s.scale_f64(qd);
+        let a = ap + s.scale_f64(qdd) + v.cross_motion(&s).scale_f64(qd);
         let u = s.cross_motion(&vp);
         self.w[j] = s.cross_motion(&ap) - u.cross_motion(&vp);
         self.s[j] = s;
@@ -743,8 +743,8 @@ impl<S: Real> Passes<S> {
         &mut self,
         model: &Model,
         q: &[S],
-        qd: &[S],
-        qdd: &[S],
+        qd: &[f64],
+        qdd: &[f64],
         external: &[ExternalForce],
         only: Option<(&[Reach], &Passes<f64>)>,
     ) {
@@ -1117,9 +1117,8 @@ struct HyperWorkspace {
 #[derive(Debug, Clone)]
 struct TangentPasses<T> {
     passes: Passes<T>,
+    /// q with the tangents of the pass's lanes (qd and qdd carry none: f64).
     q: Vec<T>,
-    qd: Vec<T>,
-    qdd: Vec<T>,
     out: Vec<T>,
     reach: Vec<Reach>,
     /// below[j][l]: joint j is below the joint of lane l.
@@ -1132,8 +1131,6 @@ impl<T: Real> TangentPasses<T> {
         Self {
             passes: Passes::new(model),
             q: vec![T::from(0.0); n],
-            qd: vec![T::from(0.0); n],
-            qdd: vec![T::from(0.0); n],
             out: vec![T::from(0.0); 3 * n],
             reach: vec![Reach::None; n],
             below: vec![[false; MAX_LANES]; n],
@@ -1509,8 +1506,6 @@ fn q_columns<T: Tangents>(
     let nv = 3 * n;
     for i in 0..n {
         t.q[i] = T::from(q[i]);
-        t.qd[i] = T::from(qd[i]);
-        t.qdd[i] = T::from(qdd[i]);
     }
     let lanes = T::LANES;
     for k0 in (0..n).step_by(lanes) {
@@ -1609,7 +1604,7 @@ fn q_columns<T: Tangents>(
             t.q[k0 + l] = T::seeded_by(q[k0 + l], |m| if m == l { 1.0 } else { 0.0 });
         }
         t.passes
-            .run(model, &t.q, &t.qd, &t.qdd, external, Some((&t.reach, real)));
+            .run(model, &t.q, qd, qdd, external, Some((&t.reach, real)));
         t.passes.weighted_gradient(model, lambda, &mut t.out);
         for l in 0..used {
             t.q[k0 + l] = T::from(q[k0 + l]);
