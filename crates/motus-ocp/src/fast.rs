@@ -49,7 +49,7 @@ pub struct FastPlan {
 
 /// Forms with up to this many H_x terms (bounded by the squared number of form terms,
 /// halved) are chained through a list of terms. Central differences on the arm have
-/// at most 112 (15 form terms), and the list took 0.9e6 of the 39e6 instructions of
+/// at most 112 (15 form terms), and the list saved 0.9e6 of the 39e6 instructions of
 /// the arm's DC-CD solve at N = 50; a B-spline on 30 joints (360 form terms) has up to
 /// 64,800 per block, each block its own, and there the list was slower to build and
 /// to stream through than the two products H_w A and A^T (H_w A).
