@@ -61,9 +61,9 @@ fn factor(
 ) -> (QuasiDefiniteLdl, Result<usize, LdlError>) {
     let pattern: Vec<(usize, usize)> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
     let (mut ldl, slots) = QuasiDefiniteLdl::new(dim, &pattern, from);
-    ldl.values.iter_mut().for_each(|v| *v = 0.0);
+    ldl.values_mut().iter_mut().for_each(|v| *v = 0.0);
     for (&slot, &(_, _, v)) in slots.iter().zip(entries) {
-        ldl.values[slot] += v;
+        ldl.values_mut()[slot] += v;
     }
     let result = ldl.factor();
     (ldl, result)
@@ -110,7 +110,7 @@ fn solves_and_counts_inertia_like_the_dense_reference() {
                 }
                 // The product with the stored values is K x.
                 let mut y = vec![0.0; n + m];
-                ldl.multiply(&ldl.values.clone(), &x, &mut y);
+                ldl.multiply(&ldl.values().to_vec(), &x, &mut y);
                 for (yi, bi) in y.iter().zip(&b) {
                     assert!((yi - bi).abs() <= 1e-8 * scale, "{yi} vs {bi}");
                 }

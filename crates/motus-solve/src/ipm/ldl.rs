@@ -37,26 +37,34 @@ pub enum LdlError {
 }
 
 /// Pattern, ordering and factor storage, built once per sparsity pattern.
+///
+/// The hot loops index without bounds checks: every stored index is checked
+/// against its array once, when the pattern is built (`new`, `symbolic`), and
+/// the arrays are never resized afterwards (the values are reached through
+/// slices only). Indices are `u32`, which halves the memory the loops read;
+/// a factor with 2^32 entries would need 48 GB, far beyond what the
+/// interior-point method accepts (`factor_flops`).
 #[derive(Debug, Clone)]
 pub struct QuasiDefiniteLdl {
     n: usize,
-    /// Permuted upper triangle of K, compressed by column.
+    /// Permuted upper triangle of K, compressed by column; each column's
+    /// diagonal entry comes last.
     col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    row_idx: Vec<u32>,
     /// Values of the permuted upper triangle, in `row_idx` order.
-    pub values: Vec<f64>,
+    values: Vec<f64>,
     /// `perm[new] = old`.
     perm: Vec<usize>,
     etree: Vec<usize>,
     l_ptr: Vec<usize>,
-    l_idx: Vec<usize>,
+    l_idx: Vec<u32>,
     l_val: Vec<f64>,
     d: Vec<f64>,
     d_inv: Vec<f64>,
     /// Row patterns of L (see `symbolic`), compressed by row.
     row_ptr: Vec<usize>,
-    row_cols: Vec<usize>,
-    row_slots: Vec<usize>,
+    row_cols: Vec<u32>,
+    row_slots: Vec<u32>,
     // Workspace of the numeric factorization and the solves.
     y: Vec<f64>,
     permuted: Vec<f64>,
@@ -126,11 +134,15 @@ impl QuasiDefiniteLdl {
             l_ptr.push(l_ptr.last().copied().unwrap_or(0) + c);
         }
         let l_nnz = l_ptr[n];
+        assert!(
+            u32::try_from(n.max(l_nnz)).is_ok(),
+            "the factor's indices must fit in 32 bits"
+        );
         let values = vec![0.0; row_idx.len()];
         let mut ldl = Self {
             n,
             col_ptr,
-            row_idx,
+            row_idx: row_idx.iter().map(|&i| i as u32).collect(),
             values,
             perm,
             etree,
@@ -147,6 +159,16 @@ impl QuasiDefiniteLdl {
         };
         ldl.symbolic();
         (ldl, slots)
+    }
+
+    /// The values of the permuted upper triangle (see [`Self::new`] for where
+    /// each entry goes); the matrix to factor.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.values
     }
 
     /// Order of the matrix.
@@ -185,7 +207,7 @@ impl QuasiDefiniteLdl {
         for k in 0..n {
             pattern.clear();
             for p in self.col_ptr[k]..self.col_ptr[k + 1] {
-                let i = self.row_idx[p];
+                let i = self.row_idx[p] as usize;
                 if i == k || marked[i] {
                     continue;
                 }
@@ -202,10 +224,15 @@ impl QuasiDefiniteLdl {
             // Reverse of the order the reaches were appended: descendants first.
             for &c in pattern.iter().rev() {
                 let slot = next_in_col[c];
-                self.l_idx[slot] = k;
+                // The column counts bound the slots: the unchecked loops rely on it.
+                assert!(
+                    slot < self.l_ptr[c + 1],
+                    "row pattern exceeds its column count"
+                );
+                self.l_idx[slot] = k as u32;
                 next_in_col[c] = slot + 1;
-                self.row_cols.push(c);
-                self.row_slots.push(slot);
+                self.row_cols.push(c as u32);
+                self.row_slots.push(slot as u32);
                 marked[c] = false;
             }
             self.row_ptr.push(self.row_cols.len());
@@ -215,44 +242,53 @@ impl QuasiDefiniteLdl {
     /// Factors the matrix held in [`Self::values`] and returns the number of
     /// positive pivots.
     pub fn factor(&mut self) -> Result<usize, LdlError> {
+        let n = self.n;
+        let (l_idx, l_val) = (&self.l_idx[..], &mut self.l_val[..]);
+        let (y, d_inv) = (&mut self.y[..n], &mut self.d_inv[..n]);
         let mut positive = 0;
-        for k in 0..self.n {
-            // Scatter column k of the upper triangle (= row k of the lower).
-            let mut d = 0.0;
-            for p in self.col_ptr[k]..self.col_ptr[k + 1] {
-                let i = self.row_idx[p];
-                if i == k {
-                    d = self.values[p];
-                } else {
-                    self.y[i] = self.values[p];
-                }
+        for k in 0..n {
+            // Scatter column k of the upper triangle (= row k of the lower);
+            // its last entry is the diagonal.
+            let (start, end) = (self.col_ptr[k], self.col_ptr[k + 1]);
+            let mut d = self.values[end - 1];
+            for (&i, &v) in self.row_idx[start..end - 1]
+                .iter()
+                .zip(&self.values[start..end - 1])
+            {
+                // SAFETY: row indices are < n (`new`).
+                unsafe { *y.get_unchecked_mut(i as usize) = v };
             }
             let (start, end) = (self.row_ptr[k], self.row_ptr[k + 1]);
             for (&c, &slot) in self.row_cols[start..end]
                 .iter()
                 .zip(&self.row_slots[start..end])
             {
-                let yc = self.y[c];
-                // Column c's entries so far are exactly the rows above k.
-                let first = self.l_ptr[c];
-                for (&i, &l) in self.l_idx[first..slot].iter().zip(&self.l_val[first..slot]) {
-                    self.y[i] -= l * yc;
+                let (c, slot) = (c as usize, slot as usize);
+                // SAFETY: c < k <= n and l_ptr[c] <= slot < l_ptr[c + 1] <= l_nnz
+                // (`symbolic`); the rows in l_idx are < n.
+                unsafe {
+                    let yc = *y.get_unchecked(c);
+                    // Column c's entries so far are exactly the rows above k.
+                    for p in *self.l_ptr.get_unchecked(c)..slot {
+                        let i = *l_idx.get_unchecked(p) as usize;
+                        *y.get_unchecked_mut(i) -= *l_val.get_unchecked(p) * yc;
+                    }
+                    let l = yc * *d_inv.get_unchecked(c);
+                    *l_val.get_unchecked_mut(slot) = l;
+                    d -= yc * l;
+                    *y.get_unchecked_mut(c) = 0.0;
                 }
-                let l = yc * self.d_inv[c];
-                self.l_val[slot] = l;
-                d -= yc * l;
-                self.y[c] = 0.0;
             }
             self.d[k] = d;
             if d == 0.0 || !d.is_finite() {
                 // Leave the workspace clean for the next attempt.
-                self.y.iter_mut().for_each(|v| *v = 0.0);
+                y.iter_mut().for_each(|v| *v = 0.0);
                 return Err(LdlError::ZeroPivot);
             }
             if d > 0.0 {
                 positive += 1;
             }
-            self.d_inv[k] = 1.0 / d;
+            d_inv[k] = 1.0 / d;
         }
         Ok(positive)
     }
@@ -260,42 +296,65 @@ impl QuasiDefiniteLdl {
     /// y = K x for the matrix whose permuted upper triangle is `values`
     /// (laid out like [`Self::values`]); x and y in the original ordering.
     pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        assert!(
+            values.len() == self.values.len() && x.len() == n && y.len() == n,
+            "multiply: values, x and y must match the pattern"
+        );
         y.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..self.n {
+        for c in 0..n {
             let oc = self.perm[c];
-            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
-                let or = self.perm[self.row_idx[p]];
-                y[or] += values[p] * x[oc];
-                if or != oc {
-                    y[oc] += values[p] * x[or];
+            let (start, end) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let xc = x[oc];
+            // Row oc gets nothing from the columns before c (the pattern is upper).
+            let mut yc = 0.0;
+            for p in start..end - 1 {
+                // SAFETY: p < values.len() (asserted equal to the pattern's), row
+                // indices are < n and perm is a permutation of 0..n (`new`).
+                unsafe {
+                    let or = *self
+                        .perm
+                        .get_unchecked(*self.row_idx.get_unchecked(p) as usize);
+                    let v = *values.get_unchecked(p);
+                    *y.get_unchecked_mut(or) += v * xc;
+                    yc += v * *x.get_unchecked(or);
                 }
             }
+            y[oc] = yc + values[end - 1] * xc;
         }
     }
 
     /// Solves K x = b in place (b in the original ordering).
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
-        let x = &mut self.permuted;
+        let n = self.n;
+        assert_eq!(b.len(), n, "solve_in_place: b must have the matrix's order");
+        let x = &mut self.permuted[..n];
         for (new, &old) in self.perm.iter().enumerate() {
             x[new] = b[old];
         }
-        for j in 0..self.n {
+        let (l_idx, l_val) = (&self.l_idx[..], &self.l_val[..]);
+        for j in 0..n {
             let xj = x[j];
-            let column = self.l_ptr[j]..self.l_ptr[j + 1];
-            for (&i, &l) in self.l_idx[column.clone()].iter().zip(&self.l_val[column]) {
-                x[i] -= l * xj;
+            // SAFETY: l_ptr is non-decreasing up to l_nnz and the rows are < n.
+            unsafe {
+                for p in *self.l_ptr.get_unchecked(j)..*self.l_ptr.get_unchecked(j + 1) {
+                    let i = *l_idx.get_unchecked(p) as usize;
+                    *x.get_unchecked_mut(i) -= *l_val.get_unchecked(p) * xj;
+                }
             }
         }
         for (xj, d) in x.iter_mut().zip(&self.d_inv) {
             *xj *= d;
         }
-        for j in (0..self.n).rev() {
-            let column = self.l_ptr[j]..self.l_ptr[j + 1];
-            let s: f64 = self.l_idx[column.clone()]
-                .iter()
-                .zip(&self.l_val[column])
-                .map(|(&i, &l)| l * x[i])
-                .sum();
+        for j in (0..n).rev() {
+            let mut s = 0.0;
+            // SAFETY: as above.
+            unsafe {
+                for p in *self.l_ptr.get_unchecked(j)..*self.l_ptr.get_unchecked(j + 1) {
+                    s += *l_val.get_unchecked(p)
+                        * *x.get_unchecked(*l_idx.get_unchecked(p) as usize);
+                }
+            }
             x[j] -= s;
         }
         for (new, &old) in self.perm.iter().enumerate() {

@@ -337,10 +337,13 @@ struct Point {
 /// The KKT matrix: pattern, factor, and where each value goes.
 struct Kkt {
     ldl: QuasiDefiniteLdl,
-    hess_slot: Vec<Option<usize>>,
-    jac_slot: Vec<Option<usize>>,
+    /// Where each Hessian and Jacobian value goes in `exact`; values the KKT
+    /// matrix leaves out (fixed variables, free rows) go to its last, unused slot.
+    hess_slot: Vec<u32>,
+    jac_slot: Vec<u32>,
     diag_slot: Vec<usize>,
-    /// The Newton matrix without the constraint block's static regularization.
+    /// The Newton matrix without the constraint block's static regularization,
+    /// and the unused slot.
     exact: Vec<f64>,
     last_delta_w: f64,
     residual: Vec<f64>,
@@ -379,13 +382,14 @@ impl Kkt {
             }
         }
         let (ldl, slots) = QuasiDefiniteLdl::new(n + m, &entries, Some(n));
-        let size = ldl.values.len();
+        let size = ldl.values().len();
+        let slot_of = |k: &Option<usize>| k.map_or(size, |k| slots[k]) as u32;
         Self {
-            hess_slot: hess_index.iter().map(|k| k.map(|k| slots[k])).collect(),
-            jac_slot: jac_index.iter().map(|k| k.map(|k| slots[k])).collect(),
+            hess_slot: hess_index.iter().map(slot_of).collect(),
+            jac_slot: jac_index.iter().map(slot_of).collect(),
             diag_slot: slots[..n + m].to_vec(),
             ldl,
-            exact: vec![0.0; size],
+            exact: vec![0.0; size + 1],
             last_delta_w: 0.0,
             residual: vec![0.0; n + m],
             correction: vec![0.0; n + m],
@@ -407,29 +411,26 @@ impl Kkt {
         fixed: &[bool],
     ) -> bool {
         self.exact.iter_mut().for_each(|v| *v = 0.0);
-        for (slot, &v) in self.hess_slot.iter().zip(hess) {
-            if let Some(s) = *slot {
-                self.exact[s] += v;
-            }
+        for (&s, &v) in self.hess_slot.iter().zip(hess) {
+            self.exact[s as usize] += v;
         }
-        for (slot, &v) in self.jac_slot.iter().zip(jac) {
-            if let Some(s) = *slot {
-                self.exact[s] += v;
-            }
+        for (&s, &v) in self.jac_slot.iter().zip(jac) {
+            self.exact[s as usize] += v;
         }
+        let size = self.exact.len() - 1;
         for (&s, &d) in self.diag_slot.iter().zip(diagonal) {
             self.exact[s] += d;
         }
         let mut delta_w = 0.0;
         for attempt in 0.. {
-            self.ldl.values.copy_from_slice(&self.exact);
+            self.ldl.values_mut().copy_from_slice(&self.exact[..size]);
             for (i, &s) in self.diag_slot.iter().enumerate() {
                 if i < n {
                     if !fixed[i] {
-                        self.ldl.values[s] += delta_w;
+                        self.ldl.values_mut()[s] += delta_w;
                     }
                 } else {
-                    self.ldl.values[s] -= DELTA_C;
+                    self.ldl.values_mut()[s] -= DELTA_C;
                 }
             }
             if let Ok(positive) = self.ldl.factor() {
@@ -479,7 +480,9 @@ impl Kkt {
         let rhs_norm = max_abs(rhs);
         for step in 0..3 {
             let scale = max_abs(x).min(1e6 * rhs_norm) + rhs_norm;
-            self.ldl.multiply(&self.exact, x, &mut self.residual);
+            let size = self.exact.len() - 1;
+            self.ldl
+                .multiply(&self.exact[..size], x, &mut self.residual);
             let mut worst = 0.0f64;
             for (r, &b) in self.residual.iter_mut().zip(rhs) {
                 *r = b - *r;
