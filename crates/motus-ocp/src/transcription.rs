@@ -157,6 +157,12 @@ pub struct Transcription {
     cache_jac: Vec<f64>,
     cache_g: Vec<f64>,
     cache_f: f64,
+    // Values cache: f and g at values_x, so that a trial point's objective and
+    // constraints (asked for one after the other) cost one evaluation.
+    values_x: Vec<f64>,
+    values_valid: bool,
+    values_g: Vec<f64>,
+    values_f: f64,
 }
 
 fn t_value(p: &Problem) -> f64 {
@@ -645,6 +651,10 @@ impl Transcription {
             cache_jac: vec![],
             cache_g: vec![0.0; n_cons],
             cache_f: 0.0,
+            values_x: vec![],
+            values_valid: false,
+            values_g: vec![0.0; n_cons],
+            values_f: 0.0,
             problem: Arc::clone(&problem),
         };
         t.build_structure();
@@ -795,38 +805,38 @@ impl Transcription {
         }
     }
 
-    /// Values of f and g (f64 only).
-    fn eval_values(&mut self, x: &[f64], g: Option<&mut [f64]>) -> Result<f64, EvalError> {
+    /// Values of f and g at x (f64 only), cached in `values_*`; not checked
+    /// for finiteness (the callers check what they return).
+    fn ensure_values(&mut self, x: &[f64]) {
+        if self.values_valid && self.values_x == x {
+            return;
+        }
         let mut f = self.objective_constant
             + self
                 .objective_linear
                 .iter()
                 .map(|&(i, c)| c * x[i])
                 .sum::<f64>();
-        let mut g = g;
         for bi in 0..self.blocks.len() {
             let blk = &self.blocks[bi];
             Self::gather(&blk.vars, x, &mut self.local_x);
             Self::apply_premap(&blk.premap, &mut self.local_x, &mut self.local_tmp);
             self.local_y.resize(blk.f.outputs(), 0.0);
             blk.f.eval(&self.local_x, &mut self.local_y, &mut self.s0);
-            if let Some(g) = g.as_deref_mut() {
-                for (r, &row) in blk.rows.iter().enumerate() {
-                    g[row] = self.local_y[r];
-                }
+            for (r, &row) in blk.rows.iter().enumerate() {
+                self.values_g[row] = self.local_y[r];
             }
             if blk.has_objective {
                 f += self.local_y[blk.rows.len()];
             }
         }
-        if let Some(g) = g {
-            for lr in &self.linear {
-                g[lr.row] = self.linear_value(lr, x);
-            }
-            Self::check_finite(g, "a constraint")?;
+        for lr in &self.linear {
+            self.values_g[lr.row] = self.linear_value(lr, x);
         }
-        Self::check_finite(&[f], "the objective")?;
-        Ok(f)
+        self.values_f = f;
+        self.values_x.clear();
+        self.values_x.extend_from_slice(x);
+        self.values_valid = true;
     }
 
     /// Values, objective gradient and Jacobian at x, cached.
@@ -1149,7 +1159,9 @@ impl Nlp for Transcription {
         if self.cache_valid && self.cache_x == x {
             return Ok(self.cache_f);
         }
-        self.eval_values(x, None)
+        self.ensure_values(x);
+        Self::check_finite(&[self.values_f], "the objective")?;
+        Ok(self.values_f)
     }
 
     fn gradient(&mut self, x: &[f64], gradient: &mut [f64]) -> Result<(), EvalError> {
@@ -1163,7 +1175,10 @@ impl Nlp for Transcription {
             g.copy_from_slice(&self.cache_g);
             return Ok(());
         }
-        self.eval_values(x, Some(g)).map(|_| ())
+        self.ensure_values(x);
+        Self::check_finite(&self.values_g, "a constraint")?;
+        g.copy_from_slice(&self.values_g);
+        Ok(())
     }
 
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError> {
