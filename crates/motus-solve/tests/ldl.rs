@@ -110,7 +110,7 @@ fn solves_and_counts_inertia_like_the_dense_reference() {
                 }
                 // The product with the stored values is K x.
                 let mut y = vec![0.0; n + m];
-                ldl.multiply(&ldl.values().to_vec(), &x, &mut y);
+                ldl.multiply(ldl.values(), &x, &mut y);
                 for (yi, bi) in y.iter().zip(&b) {
                     assert!((yi - bi).abs() <= 1e-8 * scale, "{yi} vs {bi}");
                 }
