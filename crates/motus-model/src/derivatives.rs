@@ -513,53 +513,114 @@ fn concat<S: Real, const N: usize>(parts: &[&[S]]) -> [S; N] {
     r
 }
 
-/// Per-joint quantities of the analytic derivative passes, for one scalar type.
-#[derive(Debug, Clone)]
-struct Passes<S> {
-    fk: Data<S>,
-    /// World motion subspace S_j of each joint.
-    s: Vec<Sv<S>>,
-    v: Vec<Sv<S>>,
-    a: Vec<Sv<S>>,
+/// Per-joint quantities of the analytic derivative passes, for one scalar type. One
+/// struct per joint: a pass indexes each joint once, and a copy allocates once.
+#[derive(Debug, Clone, Copy)]
+struct JointPass<S> {
+    /// World motion subspace S_j of the joint.
+    s: Sv<S>,
+    v: Sv<S>,
+    a: Sv<S>,
     /// u_j = S_j x v_parent.
-    u: Vec<Sv<S>>,
+    u: Sv<S>,
     /// w_j = S_j x a_parent - u_j x v_parent.
-    w: Vec<Sv<S>>,
+    w: Sv<S>,
     /// Body, then (after the backward pass) composite inertia of the subtree.
-    inertia: Vec<Inertia<S>>,
-    /// The body inertias, forces, B11 and momenta alone (before the subtree sums),
+    inertia: Inertia<S>,
+    /// The body inertia, force, B11 and momentum alone (before the subtree sums),
     /// kept for the qd columns of the Hessian and the restricted tangent passes.
-    body: Vec<Inertia<S>>,
-    body_force: Vec<Sv<S>>,
-    body_b11: Vec<M3<S>>,
-    body_momentum: Vec<V3<S>>,
+    body: Inertia<S>,
+    body_force: Sv<S>,
+    body_b11: M3<S>,
+    body_momentum: V3<S>,
     /// Body, then subtree net force (inertial minus external).
-    force: Vec<Sv<S>>,
+    force: Sv<S>,
     /// Body, then subtree sums of the non-zero blocks of the velocity-derivative
     /// matrix B_j = v_j x* I_j - I_j v_j x + (. x* I_j v_j): upper-left block and the
     /// linear momentum (the lower-left block is -2 [momentum]x; the right blocks vanish).
-    b11: Vec<M3<S>>,
-    momentum: Vec<V3<S>>,
+    b11: M3<S>,
+    momentum: V3<S>,
     /// Subtree sums over external forces F at world points p: (p . F) 1 - F p^T, and F.
-    ext_p: Vec<M3<S>>,
-    ext_f: Vec<V3<S>>,
-    /// Whether the subtree of joint j carries an external force.
-    has_ext: Vec<bool>,
+    ext_p: M3<S>,
+    ext_f: V3<S>,
+    /// Whether the subtree of the joint carries an external force.
+    has_ext: bool,
     /// alpha_j = I^c_j S_j, beta_j, gamma_j (row-i coefficients), D_j, Dd_j (column-j
     /// forces); see the module documentation.
-    alpha: Vec<Sv<S>>,
-    beta: Vec<V3<S>>,
-    gamma: Vec<V3<S>>,
-    d: Vec<Sv<S>>,
-    dd: Vec<Sv<S>>,
-    tau: Vec<S>,
-    packed: Vec<Packed<S>>,
+    alpha: Sv<S>,
+    beta: V3<S>,
+    gamma: V3<S>,
+    d: Sv<S>,
+    dd: Sv<S>,
+    tau: S,
+    packed: Packed<S>,
     /// Weighted subtree sums of alpha, beta, gamma and the strict-ancestor sum of
     /// lambda_i S_i (weighted gradient only).
-    sum_alpha: Vec<Sv<S>>,
-    sum_beta: Vec<V3<S>>,
-    sum_gamma: Vec<V3<S>>,
-    ancestors: Vec<Sv<S>>,
+    sum_alpha: Sv<S>,
+    sum_beta: V3<S>,
+    sum_gamma: V3<S>,
+    ancestors: Sv<S>,
+}
+
+impl<S: Real> JointPass<S> {
+    fn zero() -> Self {
+        Self {
+            s: Sv::zero(),
+            v: Sv::zero(),
+            a: Sv::zero(),
+            u: Sv::zero(),
+            w: Sv::zero(),
+            inertia: Inertia::zero(),
+            body: Inertia::zero(),
+            body_force: Sv::zero(),
+            body_b11: M3::zero(),
+            body_momentum: V3::zero(),
+            force: Sv::zero(),
+            b11: M3::zero(),
+            momentum: V3::zero(),
+            ext_p: M3::zero(),
+            ext_f: V3::zero(),
+            has_ext: false,
+            alpha: Sv::zero(),
+            beta: V3::zero(),
+            gamma: V3::zero(),
+            d: Sv::zero(),
+            dd: Sv::zero(),
+            tau: S::zero(),
+            packed: Packed {
+                row_q: [S::zero(); 12],
+                row_qd: [S::zero(); 9],
+                col_q: [S::zero(); 12],
+                col_qd: [S::zero(); 9],
+                s: [S::zero(); 6],
+                alpha: [S::zero(); 6],
+                d: [S::zero(); 6],
+                dd: [S::zero(); 6],
+            },
+            sum_alpha: Sv::zero(),
+            sum_beta: V3::zero(),
+            sum_gamma: V3::zero(),
+            ancestors: Sv::zero(),
+        }
+    }
+
+    /// The axis, motion and coefficients u, w from the f64 passes.
+    #[inline(always)]
+    fn lift_motion(&mut self, real: &JointPass<f64>) {
+        self.s = lift_sv(&real.s);
+        self.v = lift_sv(&real.v);
+        self.a = lift_sv(&real.a);
+        self.u = lift_sv(&real.u);
+        self.w = lift_sv(&real.w);
+    }
+}
+
+/// The analytic derivative passes for one scalar type: the world frames and the
+/// per-joint quantities.
+#[derive(Debug, Clone)]
+struct Passes<S> {
+    fk: Data<S>,
+    joints: Vec<JointPass<S>>,
 }
 
 /// Momentum h = I v, force I a + v x* I v and B11 of one body, for a motion (v, a) of
@@ -636,59 +697,10 @@ fn joint_coefficients<S: Real + Mul<T, Output = S>, T: Copy>(
 
 impl<S: Real> Passes<S> {
     fn new(model: &Model) -> Self {
-        let n = model.dof();
         Self {
             fk: Data::new(model),
-            s: vec![Sv::zero(); n],
-            v: vec![Sv::zero(); n],
-            a: vec![Sv::zero(); n],
-            u: vec![Sv::zero(); n],
-            w: vec![Sv::zero(); n],
-            inertia: vec![Inertia::zero(); n],
-            body: vec![Inertia::zero(); n],
-            body_force: vec![Sv::zero(); n],
-            body_b11: vec![M3::zero(); n],
-            body_momentum: vec![V3::zero(); n],
-            force: vec![Sv::zero(); n],
-            b11: vec![M3::zero(); n],
-            momentum: vec![V3::zero(); n],
-            ext_p: vec![M3::zero(); n],
-            ext_f: vec![V3::zero(); n],
-            has_ext: vec![false; n],
-            alpha: vec![Sv::zero(); n],
-            beta: vec![V3::zero(); n],
-            gamma: vec![V3::zero(); n],
-            d: vec![Sv::zero(); n],
-            dd: vec![Sv::zero(); n],
-            tau: vec![S::zero(); n],
-            packed: vec![
-                Packed {
-                    row_q: [S::zero(); 12],
-                    row_qd: [S::zero(); 9],
-                    col_q: [S::zero(); 12],
-                    col_qd: [S::zero(); 9],
-                    s: [S::zero(); 6],
-                    alpha: [S::zero(); 6],
-                    d: [S::zero(); 6],
-                    dd: [S::zero(); 6],
-                };
-                n
-            ],
-            sum_alpha: vec![Sv::zero(); n],
-            sum_beta: vec![V3::zero(); n],
-            sum_gamma: vec![V3::zero(); n],
-            ancestors: vec![Sv::zero(); n],
+            joints: vec![JointPass::zero(); model.dof()],
         }
-    }
-
-    /// The axis, motion and coefficients u, w of joint j from the f64 passes.
-    #[inline(always)]
-    fn lift_motion(&mut self, j: usize, real: &Passes<f64>) {
-        self.s[j] = lift_sv(&real.s[j]);
-        self.v[j] = lift_sv(&real.v[j]);
-        self.a[j] = lift_sv(&real.a[j]);
-        self.u[j] = lift_sv(&real.u[j]);
-        self.w[j] = lift_sv(&real.w[j]);
     }
 
     /// Axis S_j, motion v_j, a_j and the coefficients u_j, w_j of joint j from its
@@ -706,12 +718,15 @@ impl<S: Real> Passes<S> {
                     lin: -V3::<S>::from_f64(model.gravity),
                 },
             ),
-            Some(p) => (
-                self.fk.world_rotation[p].col(2),
-                self.fk.world_translation[p],
-                self.v[p],
-                self.a[p],
-            ),
+            Some(p) => {
+                let parent = &self.joints[p];
+                (
+                    self.fk.world_rotation[p].col(2),
+                    self.fk.world_translation[p],
+                    parent.v,
+                    parent.a,
+                )
+            }
         };
         let s = match joint.kind {
             JointKind::Revolute => Sv {
@@ -726,11 +741,12 @@ impl<S: Real> Passes<S> {
         let v = vp + s.scale_f64(qd);
         let a = ap + s.scale_f64(qdd) + v.cross_motion(&s).scale_f64(qd);
         let u = s.cross_motion(&vp);
-        self.w[j] = s.cross_motion(&ap) - u.cross_motion(&vp);
-        self.s[j] = s;
-        self.v[j] = v;
-        self.a[j] = a;
-        self.u[j] = u;
+        let jp = &mut self.joints[j];
+        jp.w = s.cross_motion(&ap) - u.cross_motion(&vp);
+        jp.s = s;
+        jp.v = v;
+        jp.a = a;
+        jp.u = u;
     }
 
     /// Forward and backward passes: tau and the per-joint coefficients. With `only` =
@@ -738,7 +754,7 @@ impl<S: Real> Passes<S> {
     /// at the same point: unreached joints take all their values from `real`, the
     /// ancestors of k their per-body values (only their subtree sums change), and
     /// the caller has set the world placements of the reached joints in `self.fk` and
-    /// the body inertias of the joints below k in `self.body`.
+    /// the body inertias of the joints below k in `self.joints[j].body`.
     fn run(
         &mut self,
         model: &Model,
@@ -759,48 +775,51 @@ impl<S: Real> Passes<S> {
         }
         for j in 0..n {
             if let Some((reach, real)) = only {
+                let rj = &real.joints[j];
                 match reach[j] {
                     Reach::None => continue,
                     Reach::Ancestor => {
-                        self.lift_motion(j, real);
-                        self.ext_p[j] = M3::zero();
-                        self.ext_f[j] = V3::zero();
-                        self.has_ext[j] = false;
-                        self.inertia[j] = lift_inertia(&real.body[j]);
-                        self.force[j] = lift_sv(&real.body_force[j]);
-                        self.b11[j] = M3::from_f64(real.body_b11[j].0);
-                        self.momentum[j] = V3::from_f64(real.body_momentum[j].0);
+                        let jp = &mut self.joints[j];
+                        jp.lift_motion(rj);
+                        jp.ext_p = M3::zero();
+                        jp.ext_f = V3::zero();
+                        jp.has_ext = false;
+                        jp.inertia = lift_inertia(&rj.body);
+                        jp.force = lift_sv(&rj.body_force);
+                        jp.b11 = M3::from_f64(rj.body_b11.0);
+                        jp.momentum = V3::from_f64(rj.body_momentum.0);
                         continue;
                     }
-                    Reach::Own => {
-                        self.lift_motion(j, real);
-                    }
+                    Reach::Own => self.joints[j].lift_motion(rj),
                     Reach::Below => {}
                 }
             }
-            if !matches!(only, Some((r, _)) if r[j] == Reach::Own) {
+            let own = only.filter(|(r, _)| r[j] == Reach::Own);
+            if own.is_none() {
                 self.motion(model, j, qd[j], qdd[j]);
             }
-            self.ext_p[j] = M3::zero();
-            self.ext_f[j] = V3::zero();
-            self.has_ext[j] = false;
             let link = &model.links[j];
+            let Self { fk, joints } = &mut *self;
+            let jp = &mut joints[j];
+            jp.ext_p = M3::zero();
+            jp.ext_f = V3::zero();
+            jp.has_ext = false;
             if link.mass == 0.0 && link.inertia == [[0.0; 3]; 3] {
-                self.inertia[j] = Inertia::zero();
-                self.body[j] = Inertia::zero();
-                self.force[j] = Sv::zero();
-                self.body_force[j] = Sv::zero();
-                self.b11[j] = M3::zero();
-                self.body_b11[j] = M3::zero();
-                self.momentum[j] = V3::zero();
-                self.body_momentum[j] = V3::zero();
+                jp.inertia = Inertia::zero();
+                jp.body = Inertia::zero();
+                jp.force = Sv::zero();
+                jp.body_force = Sv::zero();
+                jp.b11 = M3::zero();
+                jp.body_b11 = M3::zero();
+                jp.momentum = V3::zero();
+                jp.body_momentum = V3::zero();
                 continue;
             }
             let inertia = if only.is_some() {
-                self.body[j]
+                jp.body
             } else {
-                let rot = &self.fk.world_rotation[j];
-                let com = rot.mul_vec(&V3(link.com)) + self.fk.world_translation[j];
+                let rot = &fk.world_rotation[j];
+                let com = rot.mul_vec(&V3(link.com)) + fk.world_translation[j];
                 let mass = c::<S>(link.mass);
                 // I_O = R I_c R^T - m [c]x^2 with [c]x^2 = c c^T - |c|^2 1.
                 let mut io = congruence(rot, &M3::from_f64(link.inertia));
@@ -814,21 +833,19 @@ impl<S: Real> Passes<S> {
                 let h = com.scale(mass);
                 Inertia { mass, h, io }
             };
-            let (hm, force, b11) = match only {
+            let (hm, force, b11) = match own {
                 // The motion has no tangent: f64 operands save a third of the work.
-                Some((r, real)) if r[j] == Reach::Own => {
-                    body_terms(&inertia, &real.v[j], &real.a[j])
-                }
-                _ => body_terms(&inertia, &self.v[j], &self.a[j]),
+                Some((_, real)) => body_terms(&inertia, &real.joints[j].v, &real.joints[j].a),
+                None => body_terms(&inertia, &jp.v, &jp.a),
             };
-            self.force[j] = force;
-            self.body_force[j] = force;
-            self.b11[j] = b11;
-            self.body_b11[j] = b11;
-            self.momentum[j] = hm.lin;
-            self.body_momentum[j] = hm.lin;
-            self.inertia[j] = inertia;
-            self.body[j] = inertia;
+            jp.force = force;
+            jp.body_force = force;
+            jp.b11 = b11;
+            jp.body_b11 = b11;
+            jp.momentum = hm.lin;
+            jp.body_momentum = hm.lin;
+            jp.inertia = inertia;
+            jp.body = inertia;
         }
         for e in external {
             let k = e.link;
@@ -837,100 +854,82 @@ impl<S: Real> Passes<S> {
             }
             let p = point_position(&self.fk, k, &e.point);
             let f = V3::<S>::from_f64(e.force);
-            self.force[k] -= Sv {
+            let jp = &mut self.joints[k];
+            jp.force -= Sv {
                 ang: p.cross(&f),
                 lin: f,
             };
             let pf = p.dot(&f);
-            let ep = &mut self.ext_p[k];
+            let ep = &mut jp.ext_p;
             for r in 0..3 {
                 ep.0[r][r] += pf;
                 for col in 0..3 {
                     ep.0[r][col] -= p.0[col] * e.force[r];
                 }
             }
-            self.ext_f[k] += f;
-            self.has_ext[k] = true;
+            jp.ext_f += f;
+            jp.has_ext = true;
         }
-        let Self {
-            s: axes,
-            u: us,
-            w: ws,
-            inertia,
-            force,
-            b11: b11s,
-            momentum,
-            ext_p,
-            ext_f,
-            has_ext,
-            alpha,
-            beta,
-            gamma,
-            d,
-            dd,
-            tau,
-            ..
-        } = self;
+        let joints = &mut self.joints;
         for j in (0..n).rev() {
             let joint = &model.joints[j];
+            let jp = &mut joints[j];
             if let Some((_, real)) = only.filter(|(r, _)| r[j] == Reach::None) {
                 // The whole subtree of j is unrelated: its sums come from `real`.
-                axes[j] = lift_sv(&real.s[j]);
-                us[j] = lift_sv(&real.u[j]);
-                ws[j] = lift_sv(&real.w[j]);
-                inertia[j] = lift_inertia(&real.inertia[j]);
-                force[j] = lift_sv(&real.force[j]);
-                b11s[j] = M3::from_f64(real.b11[j].0);
-                momentum[j] = V3::from_f64(real.momentum[j].0);
-                ext_p[j] = M3::from_f64(real.ext_p[j].0);
-                ext_f[j] = V3::from_f64(real.ext_f[j].0);
-                has_ext[j] = real.has_ext[j];
-                alpha[j] = lift_sv(&real.alpha[j]);
-                beta[j] = V3::from_f64(real.beta[j].0);
-                gamma[j] = V3::from_f64(real.gamma[j].0);
-                d[j] = lift_sv(&real.d[j]);
-                dd[j] = lift_sv(&real.dd[j]);
-                tau[j] = c(real.tau[j]);
+                let rj = &real.joints[j];
+                jp.s = lift_sv(&rj.s);
+                jp.u = lift_sv(&rj.u);
+                jp.w = lift_sv(&rj.w);
+                jp.inertia = lift_inertia(&rj.inertia);
+                jp.force = lift_sv(&rj.force);
+                jp.b11 = M3::from_f64(rj.b11.0);
+                jp.momentum = V3::from_f64(rj.momentum.0);
+                jp.ext_p = M3::from_f64(rj.ext_p.0);
+                jp.ext_f = V3::from_f64(rj.ext_f.0);
+                jp.has_ext = rj.has_ext;
+                jp.alpha = lift_sv(&rj.alpha);
+                jp.beta = V3::from_f64(rj.beta.0);
+                jp.gamma = V3::from_f64(rj.gamma.0);
+                jp.d = lift_sv(&rj.d);
+                jp.dd = lift_sv(&rj.dd);
+                jp.tau = c(rj.tau);
                 match joint.parent {
                     Some(p) if related(p) => {}
                     _ => continue,
                 }
             } else {
-                let ext = has_ext[j].then(|| (&ext_p[j], &ext_f[j]));
-                let (ic, b11, hf, f) = (&inertia[j], &b11s[j], &momentum[j], &force[j]);
+                let ext = jp.has_ext.then_some((&jp.ext_p, &jp.ext_f));
+                let (ic, b11, hf, f) = (&jp.inertia, &jp.b11, &jp.momentum, &jp.force);
                 let k = match only {
                     // Axis and motion without tangent, as in the forward pass.
                     Some((r, real)) if matches!(r[j], Reach::Own | Reach::Ancestor) => {
-                        joint_coefficients(ic, b11, hf, f, ext, &real.s[j], &real.u[j], &real.w[j])
+                        let rj = &real.joints[j];
+                        joint_coefficients(ic, b11, hf, f, ext, &rj.s, &rj.u, &rj.w)
                     }
-                    _ => joint_coefficients(ic, b11, hf, f, ext, &axes[j], &us[j], &ws[j]),
+                    _ => joint_coefficients(ic, b11, hf, f, ext, &jp.s, &jp.u, &jp.w),
                 };
-                tau[j] = k.tau;
+                jp.tau = k.tau;
                 if joint.stiffness != 0.0 {
-                    tau[j] += (q[j] - joint.q_natural) * joint.stiffness;
+                    jp.tau += (q[j] - joint.q_natural) * joint.stiffness;
                 }
-                alpha[j] = k.alpha;
-                beta[j] = k.beta;
-                gamma[j] = k.gamma;
-                d[j] = k.d;
-                dd[j] = k.dd;
+                jp.alpha = k.alpha;
+                jp.beta = k.beta;
+                jp.gamma = k.gamma;
+                jp.d = k.d;
+                jp.dd = k.dd;
             }
             if let Some(p) = joint.parent {
-                // p < j: split the arrays to add child j into parent p in place.
-                let (lo, hi) = inertia.split_at_mut(j);
-                lo[p].add(&hi[0]);
-                let (lo, hi) = force.split_at_mut(j);
-                lo[p] += hi[0];
-                let (lo, hi) = b11s.split_at_mut(j);
-                lo[p] = lo[p].add(&hi[0]);
-                let (lo, hi) = momentum.split_at_mut(j);
-                lo[p] += hi[0];
-                if has_ext[j] {
-                    has_ext[p] = true;
-                    let (lo, hi) = ext_p.split_at_mut(j);
-                    lo[p] = lo[p].add(&hi[0]);
-                    let (lo, hi) = ext_f.split_at_mut(j);
-                    lo[p] += hi[0];
+                // p < j: split the joints to add child j into parent p in place.
+                let (lo, hi) = joints.split_at_mut(j);
+                let (parent, child) = (&mut lo[p], &hi[0]);
+                parent.inertia.add(&child.inertia);
+                parent.force += child.force;
+                parent.b11 = parent.b11.add(&child.b11);
+                parent.momentum += child.momentum;
+                if child.has_ext {
+                    parent.has_ext = true;
+                    parent.ext_p = parent.ext_p.add(&child.ext_p);
+                    parent.ext_f += child.ext_f;
                 }
             }
         }
@@ -944,31 +943,31 @@ impl<S: Real> Passes<S> {
         }
         let one = S::one();
         let m2 = c::<S>(-2.0);
-        for j in 0..n {
-            let alpha = pack6(&self.alpha[j], one);
-            let malpha = pack6(&self.alpha[j], -one);
-            let m2alpha = pack6(&self.alpha[j], m2);
-            let (beta, gamma) = (&self.beta[j].0, &self.gamma[j].0);
-            let mbeta = self.beta[j].scale(-one).0;
-            let s = pack6(&self.s[j], one);
-            let w = pack6(&self.w[j], one);
-            let u = pack6(&self.u[j], one);
-            self.packed[j] = Packed {
+        for jp in self.joints.iter_mut() {
+            let alpha = pack6(&jp.alpha, one);
+            let malpha = pack6(&jp.alpha, -one);
+            let m2alpha = pack6(&jp.alpha, m2);
+            let (beta, gamma) = (&jp.beta.0, &jp.gamma.0);
+            let mbeta = jp.beta.scale(-one).0;
+            let s = pack6(&jp.s, one);
+            let w = pack6(&jp.w, one);
+            let u = pack6(&jp.u, one);
+            jp.packed = Packed {
                 row_q: concat(&[gamma, &malpha, &mbeta]),
                 row_qd: concat(&[beta, &m2alpha]),
                 col_q: concat(&[&s[..3], &w, &u[..3]]),
                 col_qd: concat(&[&s[..3], &u]),
                 s,
                 alpha,
-                d: pack6(&self.d[j], one),
-                dd: pack6(&self.dd[j], one),
+                d: pack6(&jp.d, one),
+                dd: pack6(&jp.dd, one),
             };
         }
         for k in 0..n {
-            let pk = &self.packed[k];
+            let pk = &self.joints[k].packed;
             let mut i = k;
             loop {
-                let pi = &self.packed[i];
+                let pi = &self.joints[i].packed;
                 // Row k, column i (i an ancestor of k or k itself).
                 dq[k * n + i] = dot(&pk.row_q, &pi.col_q);
                 dqd[k * n + i] = dot(&pk.row_qd, &pi.col_qd);
@@ -996,39 +995,42 @@ impl<S: Real> Passes<S> {
     fn weighted_gradient(&mut self, model: &Model, lambda: &[f64], g: &mut [S]) {
         let n = model.dof();
         assert_eq!(lambda.len(), n, "lambda must have length {n}");
-        for j in 0..n {
-            self.sum_alpha[j] = Sv::zero();
-            self.sum_beta[j] = V3::zero();
-            self.sum_gamma[j] = V3::zero();
+        let joints = &mut self.joints;
+        for jp in joints.iter_mut() {
+            jp.sum_alpha = Sv::zero();
+            jp.sum_beta = V3::zero();
+            jp.sum_gamma = V3::zero();
         }
         for j in (0..n).rev() {
             let l = lambda[j];
-            self.sum_alpha[j] += self.alpha[j].scale_f64(l);
-            self.sum_beta[j] += self.beta[j].scale_f64(l);
-            self.sum_gamma[j] += self.gamma[j].scale_f64(l);
+            let jp = &mut joints[j];
+            jp.sum_alpha += jp.alpha.scale_f64(l);
+            jp.sum_beta += jp.beta.scale_f64(l);
+            jp.sum_gamma += jp.gamma.scale_f64(l);
             if let Some(p) = model.joints[j].parent {
-                let (sa, sb, sg) = (self.sum_alpha[j], self.sum_beta[j], self.sum_gamma[j]);
-                self.sum_alpha[p] += sa;
-                self.sum_beta[p] += sb;
-                self.sum_gamma[p] += sg;
+                let (sa, sb, sg) = (jp.sum_alpha, jp.sum_beta, jp.sum_gamma);
+                let parent = &mut joints[p];
+                parent.sum_alpha += sa;
+                parent.sum_beta += sb;
+                parent.sum_gamma += sg;
             }
         }
         for (k, joint) in model.joints.iter().enumerate() {
             let anc = match joint.parent {
                 None => Sv::zero(),
-                Some(p) => self.ancestors[p] + self.s[p].scale_f64(lambda[p]),
+                Some(p) => joints[p].ancestors + joints[p].s.scale_f64(lambda[p]),
             };
-            self.ancestors[k] = anc;
-            let s = &self.s[k];
-            let (sa, sb, sg) = (&self.sum_alpha[k], &self.sum_beta[k], &self.sum_gamma[k]);
-            let mut gq =
-                sg.dot(&s.ang) - sa.dot(&self.w[k]) - sb.dot(&self.u[k].ang) + anc.dot(&self.d[k]);
+            let jp = &mut joints[k];
+            jp.ancestors = anc;
+            let s = &jp.s;
+            let (sa, sb, sg) = (&jp.sum_alpha, &jp.sum_beta, &jp.sum_gamma);
+            let mut gq = sg.dot(&s.ang) - sa.dot(&jp.w) - sb.dot(&jp.u.ang) + anc.dot(&jp.d);
             if joint.stiffness != 0.0 {
                 gq += joint.stiffness * lambda[k];
             }
             g[k] = gq;
-            g[n + k] = sb.dot(&s.ang) - sa.dot(&self.u[k]) * 2.0 + anc.dot(&self.dd[k]);
-            g[2 * n + k] = sa.dot(s) + anc.dot(&self.alpha[k]);
+            g[n + k] = sb.dot(&s.ang) - sa.dot(&jp.u) * 2.0 + anc.dot(&jp.dd);
+            g[2 * n + k] = sa.dot(s) + anc.dot(&jp.alpha);
         }
     }
 }
@@ -1049,19 +1051,19 @@ impl Passes<f64> {
         col: &mut [f64],
     ) {
         let n = model.dof();
-        let sk = self.s[k];
+        let sk = self.joints[k].s;
         for (j, joint) in model.joints.iter().enumerate() {
             let below = j == k || (j > k && joint.parent.is_some_and(|p| lin.below[p]));
             lin.below[j] = below;
             if below {
-                let body = &self.body[j];
-                let hm = body.apply(&sk);
-                lin.b11[j] = body.b11(&sk, &hm);
+                let jp = &self.joints[j];
+                let hm = jp.body.apply(&sk);
+                lin.b11[j] = jp.body.b11(&sk, &hm);
                 lin.momentum[j] = hm.lin;
                 lin.u[j] = if j == k {
                     Sv::zero()
                 } else {
-                    self.s[j].cross_motion(&sk)
+                    jp.s.cross_motion(&sk)
                 };
             } else {
                 lin.b11[j] = M3::zero();
@@ -1071,16 +1073,17 @@ impl Passes<f64> {
             lin.sum_beta[j] = V3::zero();
         }
         for j in (0..n).rev() {
-            let (s, u) = (&self.s[j], &lin.u[j]);
+            let jp = &self.joints[j];
+            let (s, u) = (&jp.s, &lin.u[j]);
             let (b11, hf) = (lin.b11[j], lin.momentum[j]);
             let beta = b11.tr_mul_vec(&s.ang) - s.lin.cross(&hf).scale(2.0);
             let b_s = Sv {
                 ang: b11.mul_vec(&s.ang),
                 lin: s.ang.cross(&hf).scale(2.0),
             };
-            let dd = b_s - self.inertia[j].apply(u).scale(2.0);
+            let dd = b_s - jp.inertia.apply(u).scale(2.0);
             let sb = lin.sum_beta[j] + beta.scale(lambda[j]);
-            col[j] = sb.dot(&s.ang) - self.sum_alpha[j].dot(u) * 2.0 + self.ancestors[j].dot(&dd);
+            col[j] = sb.dot(&s.ang) - jp.sum_alpha.dot(u) * 2.0 + jp.ancestors.dot(&dd);
             if let Some(p) = model.joints[j].parent {
                 lin.sum_beta[p] += sb;
                 lin.b11[p] = lin.b11[p].add(&b11);
@@ -1320,7 +1323,9 @@ pub fn inverse_dynamics_derivatives<'a>(
 ) -> &'a InverseDynamicsDerivatives {
     let real = ws.real.at(model, q, qd, qdd, external);
     let r = &mut ws.result;
-    r.tau.copy_from_slice(&real.tau);
+    for (t, jp) in r.tau.iter_mut().zip(&real.joints) {
+        *t = jp.tau;
+    }
     real.assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
     &ws.result
 }
@@ -1543,7 +1548,7 @@ fn q_columns<T: Tangents>(
                 continue;
             }
             let (r, tr) = (&real.fk.world_rotation[j], real.fk.world_translation[j]);
-            let b = &real.body[j];
+            let b = &real.joints[j].body;
             // Per lane l, the tangent along q_{k0+l}: frames below k turn rigidly
             // with the twist S_k = (omega, nu): dR = [omega]x R, dt = omega x t + nu
             // (no trigonometry, unlike forward kinematics), and
@@ -1555,7 +1560,7 @@ fn q_columns<T: Tangents>(
                     continue;
                 }
                 let k = k0 + l;
-                let (omega, nu) = (real.s[k].ang, real.s[k].lin);
+                let (omega, nu) = (real.joints[k].s.ang, real.joints[k].s.lin);
                 let p = [0, 1, 2].map(|c| omega.cross(&b.io.col(c)));
                 let nh = 2.0 * nu.dot(&b.h);
                 *slot = Some(FrameTangent {
@@ -1580,7 +1585,7 @@ fn q_columns<T: Tangents>(
                 move |l: usize| lane[l].as_ref().map_or(0.0, |d| f(d, i, c))
             };
             if matches!(reach, Reach::Own | Reach::Below) {
-                let bd = &mut t.passes.body[j];
+                let bd = &mut t.passes.joints[j].body;
                 bd.mass = T::from(b.mass);
                 for i in 0..3 {
                     bd.h.0[i] = T::seeded_by(b.h.0[i], along(|d, i, _| d.h.0[i], i, 0));
