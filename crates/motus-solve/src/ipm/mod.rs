@@ -1217,39 +1217,37 @@ impl<'a> Ipm<'a> {
         let count = self.bounds.len();
         let affine = self.direction(sigma, c, &vec![0.0; count]);
         let centered = self.direction(sigma, c, &vec![mu_now; count]);
-        // Per bound: slack, its rates along d_aff and d_cen, z and its rates.
-        let table: Vec<[f64; 6]> = self
-            .bounds
-            .iter()
-            .enumerate()
-            .map(|(k, b)| {
-                let rate_aff = b.rate(&affine.w);
-                let rate_cen = b.rate(&centered.w) - rate_aff;
-                let z_cen = centered.z[k] - affine.z[k];
-                [
-                    b.slack(&self.w),
-                    rate_aff,
-                    rate_cen,
-                    self.z[k],
-                    affine.z[k],
-                    z_cen,
-                ]
-            })
-            .collect();
+        // Per bound: slack, its rates along d_aff and d_cen, z and its rates; and the
+        // rates relative to the slack and to z, (-rate / slack) = p + s q, so that
+        // the fraction to the boundary needs no division per trial sigma.
+        let mut table: Vec<[f64; 6]> = Vec::with_capacity(count);
+        let mut relative: Vec<[f64; 4]> = Vec::with_capacity(count);
+        for (k, b) in self.bounds.iter().enumerate() {
+            let slack = b.slack(&self.w);
+            let rate_aff = b.rate(&affine.w);
+            let rate_cen = b.rate(&centered.w) - rate_aff;
+            let z_cen = centered.z[k] - affine.z[k];
+            let (inv_slack, inv_z) = (1.0 / slack, 1.0 / self.z[k]);
+            table.push([slack, rate_aff, rate_cen, self.z[k], affine.z[k], z_cen]);
+            relative.push([
+                -rate_aff * inv_slack,
+                -rate_cen * inv_slack,
+                -affine.z[k] * inv_z,
+                -z_cen * inv_z,
+            ]);
+        }
         let dual_sq: f64 = dual.iter().map(|v| v * v).sum::<f64>() / dual.len().max(1) as f64;
         let primal_sq: f64 = c.iter().map(|v| v * v).sum::<f64>() / c.len().max(1) as f64;
         let tau = 0.99f64.max(1.0 - mu_now);
         let quality = |s: f64| -> f64 {
-            let (mut ap, mut ad) = (1.0f64, 1.0f64);
-            for &[slack, ra, rc, z, za, zc] in &table {
-                let (rate, dz) = (ra + s * rc, za + s * zc);
-                if rate < 0.0 {
-                    ap = ap.min(-tau * slack / rate);
-                }
-                if dz < 0.0 {
-                    ad = ad.min(-tau * z / dz);
-                }
+            // The largest steps with slack + a rate >= (1 - tau) slack (likewise z):
+            // a = tau / max(tau, max_k -rate_k / slack_k).
+            let (mut mp, mut md) = (tau, tau);
+            for &[p, q, pd, qd] in &relative {
+                mp = mp.max(p + s * q);
+                md = md.max(pd + s * qd);
             }
+            let (ap, ad) = (tau / mp, tau / md);
             let compl: f64 = table
                 .iter()
                 .map(|&[slack, ra, rc, z, za, zc]| {
