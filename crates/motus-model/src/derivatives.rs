@@ -1330,6 +1330,28 @@ pub fn inverse_dynamics_derivatives<'a>(
     &ws.result
 }
 
+/// Inverse dynamics tau(q, qd, qdd) by the f64 passes of [`inverse_dynamics_derivatives`]
+/// (run only if the workspace's passes are at another point), without assembling the
+/// derivatives: where the passes are kept per point ([`DerivativeWorkspace::swap_point`]),
+/// the first derivatives asked for next at the same point (an accepted trial point of
+/// an interior-point method) reuse them. Slower than [`inverse_dynamics`] on its own.
+///
+/// Panics if a state vector does not have length `model.dof()`.
+pub fn inverse_dynamics_by_passes<'a>(
+    model: &Model,
+    ws: &'a mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+) -> &'a [f64] {
+    let real = ws.real.at(model, q, qd, qdd, external);
+    for (t, jp) in ws.result.tau.iter_mut().zip(&real.joints) {
+        *t = jp.tau;
+    }
+    &ws.result.tau
+}
+
 /// The same as [`inverse_dynamics_derivatives`], computed instead by forward-mode
 /// automatic differentiation of the generic RNEA ([`inverse_dynamics`]) with
 /// [`Dual`] numbers, `CHUNK` of the 2n directions (q, qd) per pass, and d tau/d qdd =

@@ -21,8 +21,8 @@ use crate::task::Term;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use motus_model::derivatives::{
-    inverse_dynamics_derivatives, inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace,
-    PointPasses,
+    inverse_dynamics_by_passes, inverse_dynamics_derivatives,
+    inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace, PointPasses,
 };
 use num_dual::Dual2_64;
 use std::sync::Arc;
@@ -309,6 +309,52 @@ impl FastPlan {
         t
     }
 
+    /// Values of the block, as [`Self::jacobian`] gives them, by the f64 passes kept
+    /// for `slot`, so that the first derivatives at the same point (a trial point the
+    /// line search accepts) reuse them. False, and nothing evaluated, for a model too
+    /// large to keep its passes: the plain inverse dynamics is cheaper there.
+    pub fn values(
+        &self,
+        block: &PointBlock,
+        slot: usize,
+        x: &[f64],
+        values: &mut [f64],
+        fw: &mut FastWork,
+    ) -> bool {
+        let model = &block.problem.model;
+        if model.dof() > KEEP_PASSES_MAX_DOF {
+            return false;
+        }
+        fw.at_point(model, slot, |fw| self.values_here(block, x, values, fw));
+        true
+    }
+
+    fn values_here(&self, block: &PointBlock, x: &[f64], values: &mut [f64], fw: &mut FastWork) {
+        let n = self.n;
+        let t = self.first_order(block, x, fw, false);
+        let tau = inverse_dynamics_by_passes(
+            &block.problem.model,
+            &mut fw.ws,
+            &fw.q,
+            &fw.qd,
+            &fw.qdd,
+            &block.problem.loads,
+        );
+        fw.tau.clear();
+        fw.tau.extend_from_slice(tau);
+        let rows = self.rows(block);
+        if block.outputs.torques {
+            values[..n].copy_from_slice(&fw.tau);
+        } else if let Some(ts) = self.tau {
+            for i in 0..n {
+                values[i] = fw.w[ts + i] - fw.tau[i];
+            }
+        }
+        if let Some(c) = block.outputs.objective_weight {
+            values[rows] = c * t * objective_with(self, fw, &self.joints, None);
+        }
+    }
+
     /// Values and Jacobian (outputs x local variables, row-major) of the block;
     /// `slot` names the block among the transcription's point blocks.
     pub fn jacobian(
@@ -357,7 +403,7 @@ impl FastPlan {
             let mut grad = std::mem::take(&mut fw.hw);
             grad.clear();
             grad.resize(wd, 0.0);
-            let h = objective_with(self, fw, &self.joints, &mut grad);
+            let h = objective_with(self, fw, &self.joints, Some(&mut grad));
             values[rows] = c * t * h;
             for a in 0..wd {
                 fw.dy[rows * wd + a] = c * t * grad[a];
@@ -489,7 +535,7 @@ impl FastPlan {
             let mut grad = std::mem::take(&mut fw.gz);
             grad.clear();
             grad.resize(wd, 0.0);
-            objective_with(self, fw, joints, &mut grad);
+            objective_with(self, fw, joints, Some(&mut grad));
             if let Some((we, s2)) = &self.effort {
                 match self.tau {
                     Some(ts) => {
@@ -591,7 +637,7 @@ fn objective_with(
     plan: &FastPlan,
     fw: &FastWork,
     joints: &[(f64, f64, f64)],
-    grad: &mut [f64],
+    mut grad: Option<&mut [f64]>,
 ) -> f64 {
     let n = plan.n;
     let wd = plan.width;
@@ -602,13 +648,17 @@ fn objective_with(
                 Some(ts) => {
                     let u = fw.w[ts + j];
                     h += we * s2[j] * u * u;
-                    grad[ts + j] += 2.0 * we * s2[j] * u;
+                    if let Some(grad) = grad.as_deref_mut() {
+                        grad[ts + j] += 2.0 * we * s2[j] * u;
+                    }
                 }
                 None => {
                     let u = fw.tau[j];
                     h += we * s2[j] * u * u;
-                    for a in 0..wd {
-                        grad[a] += 2.0 * we * s2[j] * u * fw.dtau[j * wd + a];
+                    if let Some(grad) = grad.as_deref_mut() {
+                        for a in 0..wd {
+                            grad[a] += 2.0 * we * s2[j] * u * fw.dtau[j * wd + a];
+                        }
                     }
                 }
             }
@@ -618,7 +668,9 @@ fn objective_with(
         for j in 0..n {
             let e = fw.w[j] - joints[j].0;
             h += wq * wj[j] * e * e;
-            grad[j] += 2.0 * wq * wj[j] * e;
+            if let Some(grad) = grad.as_deref_mut() {
+                grad[j] += 2.0 * wq * wj[j] * e;
+            }
         }
     }
     if let Some((wc, wj)) = &plan.discomfort {
@@ -626,7 +678,9 @@ fn objective_with(
             let (qn, lo, hi) = joints[j];
             let v = discomfort(Dual2_64::from_re(fw.w[j]).derivative(), qn, lo, hi, wj[j]);
             h += wc * v.re / DISCOMFORT_G;
-            grad[j] += wc * v.v1 / DISCOMFORT_G;
+            if let Some(grad) = grad.as_deref_mut() {
+                grad[j] += wc * v.v1 / DISCOMFORT_G;
+            }
         }
     }
     h

@@ -822,7 +822,15 @@ impl Transcription {
             Self::gather(&blk.vars, x, &mut self.local_x);
             Self::apply_premap(&blk.premap, &mut self.local_x, &mut self.local_tmp);
             self.local_y.resize(blk.f.outputs(), 0.0);
-            blk.f.eval(&self.local_x, &mut self.local_y, &mut self.s0);
+            let by_plan = match (&blk.f, &blk.fast) {
+                (BlockFn::Point(pb), Some(plan)) => {
+                    plan.values(pb, bi, &self.local_x, &mut self.local_y, &mut self.fw)
+                }
+                _ => false,
+            };
+            if !by_plan {
+                blk.f.eval(&self.local_x, &mut self.local_y, &mut self.s0);
+            }
             for (r, &row) in blk.rows.iter().enumerate() {
                 self.values_g[row] = self.local_y[r];
             }
