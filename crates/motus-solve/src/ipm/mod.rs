@@ -101,6 +101,14 @@ impl Filter {
     }
 }
 
+/// `lhs <= rhs` up to the rounding of quantities of the size of `base`, as IPOPT
+/// compares in its line search (10 machine epsilons): near the solution the barrier
+/// objective's change is at its rounding level, and an exact test would reject
+/// every step.
+fn at_most(lhs: f64, rhs: f64, base: f64) -> bool {
+    lhs - rhs <= 10.0 * f64::EPSILON * base.abs()
+}
+
 /// The compact interior-point method of this module.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InteriorPoint;
@@ -1450,10 +1458,10 @@ impl<'a> Ipm<'a> {
         let switching =
             slope < 0.0 && alpha * (-slope).powf(S_PHI) > DELTA_SWITCH * theta.powf(S_THETA);
         if theta <= self.theta_min && switching {
-            return (phi_trial <= phi + ETA_PHI * alpha * slope).then_some(true);
+            return at_most(phi_trial - phi, ETA_PHI * alpha * slope, phi).then_some(true);
         }
-        let decrease =
-            theta_trial <= (1.0 - GAMMA_THETA) * theta || phi_trial <= phi - GAMMA_PHI * theta;
+        let decrease = at_most(theta_trial, (1.0 - GAMMA_THETA) * theta, theta)
+            || at_most(phi_trial - phi, -GAMMA_PHI * theta, phi);
         decrease.then_some(false)
     }
 
