@@ -1321,12 +1321,12 @@ pub fn inverse_dynamics_derivatives<'a>(
     qdd: &[f64],
     external: &[ExternalForce],
 ) -> &'a InverseDynamicsDerivatives {
-    let real = ws.real.at(model, q, qd, qdd, external);
+    inverse_dynamics_by_passes(model, ws, q, qd, qdd, external);
     let r = &mut ws.result;
-    for (t, jp) in r.tau.iter_mut().zip(&real.joints) {
-        *t = jp.tau;
-    }
-    real.assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
+    // The passes just run (or kept) at this point.
+    ws.real
+        .passes
+        .assemble(model, &mut r.dtau_dq, &mut r.dtau_dqd, &mut r.dtau_dqdd);
     &ws.result
 }
 
