@@ -84,6 +84,10 @@ impl QuasiDefiniteLdl {
         // Unpermuted upper pattern, sorted and without duplicates, for AMD.
         let upper = |&(r, c): &(usize, usize)| if r <= c { (r, c) } else { (c, r) };
         let diagonal = (0..n).map(|j| (j, j));
+        assert!(
+            u32::try_from(n).is_ok() && u32::try_from(entries.len() + n).is_ok(),
+            "the matrix's indices must fit in 32 bits"
+        );
         let (cols_ptr, cols_idx) = compressed_columns(n, diagonal.chain(entries.iter().map(upper)));
         let mut perm = approximate_minimum_degree(n, &cols_ptr, &cols_idx);
         if let Some(first) = constraints_from {
@@ -99,14 +103,20 @@ impl QuasiDefiniteLdl {
             let (cols_idx, inverse) = (&cols_idx, &inverse);
             cols_idx[cols_ptr[j]..cols_ptr[j + 1]]
                 .iter()
-                .map(move |&i| upper(&(inverse[i], inverse[j])))
+                .map(move |&i| upper(&(inverse[i as usize], inverse[j])))
         });
         let (col_ptr, row_idx) = compressed_columns(n, permuted);
+        // Freed before the factor's arrays are allocated, which can then reuse them
+        // (fresh pages cost a fault each on a cold start).
+        drop((cols_ptr, cols_idx));
         let slot = |r: usize, c: usize| -> usize {
             let (a, b) = (inverse[r], inverse[c]);
             let (r, c) = if a <= b { (a, b) } else { (b, a) };
             let rows = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-            col_ptr[c] + rows.binary_search(&r).expect("entry is in the pattern")
+            col_ptr[c]
+                + rows
+                    .binary_search(&(r as u32))
+                    .expect("entry is in the pattern")
         };
         let slots: Vec<usize> = entries.iter().map(|&(r, c)| slot(r, c)).collect();
 
@@ -117,7 +127,7 @@ impl QuasiDefiniteLdl {
         for j in 0..n {
             visited[j] = j;
             for &start in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-                let mut i = start;
+                let mut i = start as usize;
                 while visited[i] != j {
                     if etree[i] == NONE {
                         etree[i] = j;
@@ -142,7 +152,7 @@ impl QuasiDefiniteLdl {
         let mut ldl = Self {
             n,
             col_ptr,
-            row_idx: row_idx.iter().map(|&i| i as u32).collect(),
+            row_idx,
             values,
             perm,
             etree,
@@ -370,7 +380,7 @@ impl QuasiDefiniteLdl {
 fn constraints_after_their_variables(
     perm: &[usize],
     col_ptr: &[usize],
-    row_idx: &[usize],
+    row_idx: &[u32],
     first: usize,
 ) -> Vec<usize> {
     let n = perm.len();
@@ -384,6 +394,7 @@ fn constraints_after_their_variables(
     let mut degree = vec![0usize; n];
     for j in 0..n {
         for &i in column(j) {
+            let i = i as usize;
             if i != j {
                 degree[i] += 1;
                 degree[j] += 1;
@@ -398,8 +409,9 @@ fn constraints_after_their_variables(
     for (j, k) in key.iter_mut().enumerate().skip(first) {
         let last = column(j)
             .iter()
-            .filter(|&&i| i < first && degree[i] <= dense)
-            .map(|&i| position[i])
+            .map(|&i| i as usize)
+            .filter(|&i| i < first && degree[i] <= dense)
+            .map(|i| position[i])
             .max();
         if let Some(last) = last {
             *k = (last, 1, position[j]);
@@ -415,7 +427,7 @@ fn constraints_after_their_variables(
 fn compressed_columns(
     n: usize,
     pairs: impl Iterator<Item = (usize, usize)> + Clone,
-) -> (Vec<usize>, Vec<usize>) {
+) -> (Vec<usize>, Vec<u32>) {
     let mut col_ptr = vec![0usize; n + 1];
     for (_, c) in pairs.clone() {
         col_ptr[c + 1] += 1;
@@ -424,9 +436,9 @@ fn compressed_columns(
         col_ptr[j + 1] += col_ptr[j];
     }
     let mut next = col_ptr.clone();
-    let mut row_idx = vec![0usize; col_ptr[n]];
+    let mut row_idx = vec![0u32; col_ptr[n]];
     for (r, c) in pairs {
-        row_idx[next[c]] = r;
+        row_idx[next[c]] = r as u32;
         next[c] += 1;
     }
     // Sort each column and squeeze out its duplicates, in place.
@@ -455,11 +467,12 @@ fn compressed_columns(
 /// faer's approximate minimum degree ordering of an upper pattern compressed
 /// by column (rows sorted); `perm[new] = old`. Falls back to the natural order if
 /// faer fails (it only can on allocation failure).
-fn approximate_minimum_degree(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Vec<usize> {
-    let pattern = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
-    let mut perm = vec![0usize; n];
-    let mut perm_inv = vec![0usize; n];
-    let mut buffer = MemBuffer::new(amd::order_scratch::<usize>(n, row_idx.len()));
+fn approximate_minimum_degree(n: usize, col_ptr: &[usize], row_idx: &[u32]) -> Vec<usize> {
+    let col_ptr: Vec<u32> = col_ptr.iter().map(|&p| p as u32).collect();
+    let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, row_idx);
+    let mut perm = vec![0u32; n];
+    let mut perm_inv = vec![0u32; n];
+    let mut buffer = MemBuffer::new(amd::order_scratch::<u32>(n, row_idx.len()));
     match amd::order(
         &mut perm,
         &mut perm_inv,
@@ -467,7 +480,7 @@ fn approximate_minimum_degree(n: usize, col_ptr: &[usize], row_idx: &[usize]) ->
         amd::Control::default(),
         MemStack::new(&mut buffer),
     ) {
-        Ok(_) => perm,
+        Ok(_) => perm.iter().map(|&p| p as usize).collect(),
         Err(_) => (0..n).collect(),
     }
 }

@@ -371,30 +371,34 @@ impl Kkt {
         let mut entries: Vec<(usize, usize)> =
             Vec::with_capacity(n + m + hess_rows.len() + problem.jac.len());
         entries.extend((0..n + m).map(|i| (i, i)));
-        let mut hess_index = Vec::with_capacity(hess_rows.len());
-        for &(r, c) in hess_rows {
-            if fixed[r] || fixed[c] {
-                hess_index.push(None);
-            } else {
-                hess_index.push(Some(entries.len()));
-                entries.push((r, c));
-            }
-        }
-        let mut jac_index = Vec::with_capacity(problem.jac.len());
-        for &(r, c) in &problem.jac {
-            if fixed[c] || rows[r] == Row::Free {
-                jac_index.push(None);
-            } else {
-                jac_index.push(Some(entries.len()));
-                entries.push((n + r, c));
-            }
-        }
+        let hess_kept = |&(r, c): &(usize, usize)| !fixed[r] && !fixed[c];
+        let jac_kept = |&(r, c): &(usize, usize)| !fixed[c] && rows[r] != Row::Free;
+        entries.extend(hess_rows.iter().filter(|e| hess_kept(e)));
+        entries.extend(
+            problem
+                .jac
+                .iter()
+                .filter(|e| jac_kept(e))
+                .map(|&(r, c)| (n + r, c)),
+        );
         let (ldl, slots) = QuasiDefiniteLdl::new(n + m, &entries, Some(n));
+        drop(entries);
         let size = ldl.values().len();
-        let slot_of = |k: &Option<usize>| k.map_or(size, |k| slots[k]) as u32;
+        // The kept entries' slots follow the diagonal's, in the order pushed.
+        let mut next = n + m;
+        let mut slot_of = |kept: bool| {
+            if kept {
+                next += 1;
+                slots[next - 1] as u32
+            } else {
+                size as u32
+            }
+        };
+        let hess_slot: Vec<u32> = hess_rows.iter().map(|e| slot_of(hess_kept(e))).collect();
+        let jac_slot: Vec<u32> = problem.jac.iter().map(|e| slot_of(jac_kept(e))).collect();
         Self {
-            hess_slot: hess_index.iter().map(slot_of).collect(),
-            jac_slot: jac_index.iter().map(slot_of).collect(),
+            hess_slot,
+            jac_slot,
             diag_slot: slots[..n + m].to_vec(),
             ldl,
             exact: vec![0.0; size + 1],
