@@ -1254,20 +1254,40 @@ impl<'a> Ipm<'a> {
         let quality = |s: f64| -> f64 {
             // The largest steps with slack + a rate >= (1 - tau) slack (likewise z):
             // a = tau / max(tau, max_k -rate_k / slack_k).
-            let (mut mp, mut md) = (tau, tau);
-            for &[p, q, pd, qd] in &relative {
-                mp = mp.max(p + s * q);
-                md = md.max(pd + s * qd);
+            // Four independent maxima and sums, so that the loops pipeline (the
+            // maximum is exact in any order).
+            let (mut mp, mut md) = ([tau; 4], [tau; 4]);
+            let quads = relative.chunks_exact(4);
+            let rest = quads.remainder();
+            for quad in quads {
+                for l in 0..4 {
+                    let [p, q, pd, qd] = quad[l];
+                    mp[l] = mp[l].max(p + s * q);
+                    md[l] = md[l].max(pd + s * qd);
+                }
             }
-            let (ap, ad) = (tau / mp, tau / md);
-            let compl: f64 = table
-                .iter()
-                .map(|&[slack, ra, rc, z, za, zc]| {
-                    let v = (slack + ap * (ra + s * rc)) * (z + ad * (za + s * zc));
-                    v * v
-                })
-                .sum::<f64>()
-                / count as f64;
+            for &[p, q, pd, qd] in rest {
+                mp[0] = mp[0].max(p + s * q);
+                md[0] = md[0].max(pd + s * qd);
+            }
+            let ap = tau / mp[0].max(mp[1]).max(mp[2].max(mp[3]));
+            let ad = tau / md[0].max(md[1]).max(md[2].max(md[3]));
+            let term = |&[slack, ra, rc, z, za, zc]: &[f64; 6]| {
+                let v = (slack + ap * (ra + s * rc)) * (z + ad * (za + s * zc));
+                v * v
+            };
+            let mut sums = [0.0; 4];
+            let quads = table.chunks_exact(4);
+            let rest = quads.remainder();
+            for quad in quads {
+                for l in 0..4 {
+                    sums[l] += term(&quad[l]);
+                }
+            }
+            for b in rest {
+                sums[0] += term(b);
+            }
+            let compl = ((sums[0] + sums[1]) + (sums[2] + sums[3])) / count as f64;
             (1.0 - ad).powi(2) * dual_sq + (1.0 - ap).powi(2) * primal_sq + compl
         };
         let lo = (MU_MIN / mu_now).max(1e-9).ln();
