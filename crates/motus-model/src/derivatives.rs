@@ -128,12 +128,12 @@
 //! RNEA                                          1.1 us                0.07 us
 //! CRBA                                          2.0 us                0.04 us
 //! forward dynamics                              5.0 us                0.13 us
-//! RNEA + first derivatives (analytic)           7.4 us                0.27 us
+//! RNEA + first derivatives (analytic)           7.4 us                0.26 us
 //! RNEA + first derivatives (Dual AD)            0.20 ms               2.5 us
 //! weighted gradient (O(n))                      3.5 us                0.28 us
 //! weighted Hessian (tangents, as above)         0.17 ms               1.4 us
 //! weighted gradient and Hessian, f64 passes
-//!   kept (as an interior-point iteration asks)  0.17 ms               1.1 us
+//!   kept (as an interior-point iteration asks)  0.17 ms               0.98 us
 //! first derivatives, then the Hessian at the
 //!   same point                                  0.18 ms               1.4 us
 //! weighted Hessian (hyper-dual reference)       26 ms                 36 us
@@ -141,9 +141,12 @@
 //!
 //! The tangent passes' f64 axes and motions (above) took the arm's Hessian with kept
 //! passes from 1.5 to 1.1 us and the upper body's from 184 to 173 us (medians of
-//! interleaved runs of both builds). Of the arm's 1.1 us, the two tangent passes take
-//! about 0.6, their weighted gradients 0.2 and the rest (seeding, qd columns,
-//! symmetry) 0.3.
+//! interleaved runs of both builds); one struct per joint instead of a vector per
+//! quantity (`JointPass`: one bounds check and one allocation per joint) took the
+//! arm's to 0.98 us and its first derivatives from 0.27 to 0.26 us, and left the
+//! upper body's equal within the noise. Of the arm's Hessian (callgrind, 15.9k
+//! instructions), the two tangent passes take 51 %, their weighted gradients 18 %,
+//! the qd columns 13 %, the seeding of the frames and bodies 11 % and the rest 7 %.
 //!
 //! The analytic first derivatives cost about 7 RNEAs; chunked dual numbers through
 //! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The
