@@ -42,8 +42,8 @@ pub enum LdlError {
 /// against its array once, when the pattern is built (`new`, `symbolic`), and
 /// the arrays are never resized afterwards (the values are reached through
 /// slices only). Indices are `u32`, which halves the memory the loops read;
-/// a factor with 2^32 entries would need 48 GB, far beyond what the
-/// interior-point method accepts (`factor_flops`).
+/// a factor with 2^32 entries would need over 80 GB (20 bytes an entry), far
+/// beyond what the interior-point method accepts (`factor_flops`).
 #[derive(Debug, Clone)]
 pub struct QuasiDefiniteLdl {
     n: usize,
