@@ -144,9 +144,12 @@
 //! interleaved runs of both builds); one struct per joint instead of a vector per
 //! quantity (`JointPass`: one bounds check and one allocation per joint) took the
 //! arm's to 0.98 us and its first derivatives from 0.27 to 0.26 us, and left the
-//! upper body's equal within the noise. Of the arm's Hessian (callgrind, 15.9k
-//! instructions), the two tangent passes take 51 %, their weighted gradients 18 %,
-//! the qd columns 13 %, the seeding of the frames and bodies 11 % and the rest 7 %.
+//! upper body's equal within the noise. Those two arm rows of the table are from that
+//! build, the other rows from the builds before it: a full run of this build fell in
+//! a slow phase of the machine (up to 2x slower on every row) and was not used. Of
+//! the arm's Hessian (callgrind, 15.9k instructions), the two tangent passes take
+//! 51 %, their weighted gradients 18 %, the qd columns 13 %, the seeding of the frames
+//! and bodies 11 % and the rest 7 %.
 //!
 //! The analytic first derivatives cost about 7 RNEAs; chunked dual numbers through
 //! the RNEA about 200 RNEAs (num-dual's per-operation overhead dominates). The

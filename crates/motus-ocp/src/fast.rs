@@ -27,6 +27,16 @@ use motus_model::derivatives::{
 use num_dual::Dual2_64;
 use std::sync::Arc;
 
+/// What [`FastPlan::first_order`] evaluates beyond w, q, qd and qdd.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Need {
+    Kinematics,
+    /// The torques, by the f64 passes kept for the point.
+    Torques,
+    /// The torques and dtau/dw.
+    Derivatives,
+}
+
 /// Precomputed maps of one point block.
 #[derive(Debug, Clone)]
 pub struct FastPlan {
@@ -250,16 +260,9 @@ impl FastPlan {
         self.n * (usize::from(block.outputs.torques) + usize::from(block.outputs.defects.is_some()))
     }
 
-    /// Evaluates w, the torques and dtau/dw.
-    /// With `derivatives` false only w, q, qd and qdd are evaluated (the Hessian needs
-    /// torques and dtau/dw only for the effort of differential inclusion).
-    fn first_order(
-        &self,
-        block: &PointBlock,
-        x: &[f64],
-        fw: &mut FastWork,
-        derivatives: bool,
-    ) -> f64 {
+    /// Evaluates w, q, qd and qdd, and as `need` asks the torques and dtau/dw (the
+    /// Hessian needs them only for the effort of differential inclusion); returns T.
+    fn first_order(&self, block: &PointBlock, x: &[f64], fw: &mut FastWork, need: Need) -> f64 {
         let n = self.n;
         let wd = self.width;
         fw.w.clear();
@@ -276,10 +279,24 @@ impl FastPlan {
         fw.qdd.clear();
         fw.qdd
             .extend(fw.w[2 * n..3 * n].iter().map(|v| v / (t * t)));
-        if !derivatives {
-            return t;
-        }
         let model = &block.problem.model;
+        match need {
+            Need::Kinematics => return t,
+            Need::Torques => {
+                let tau = inverse_dynamics_by_passes(
+                    model,
+                    &mut fw.ws,
+                    &fw.q,
+                    &fw.qd,
+                    &fw.qdd,
+                    &block.problem.loads,
+                );
+                fw.tau.clear();
+                fw.tau.extend_from_slice(tau);
+                return t;
+            }
+            Need::Derivatives => {}
+        }
         let d = inverse_dynamics_derivatives(
             model,
             &mut fw.ws,
@@ -330,28 +347,23 @@ impl FastPlan {
     }
 
     fn values_here(&self, block: &PointBlock, x: &[f64], values: &mut [f64], fw: &mut FastWork) {
+        let t = self.first_order(block, x, fw, Need::Torques);
+        self.torque_values(block, fw, values);
+        if let Some(c) = block.outputs.objective_weight {
+            values[self.rows(block)] = c * t * objective_with(self, fw, &self.joints, None);
+        }
+    }
+
+    /// The torque rows (differential inclusion) or defect rows (direct collocation)
+    /// of the block's values, from the torques in `fw`.
+    fn torque_values(&self, block: &PointBlock, fw: &FastWork, values: &mut [f64]) {
         let n = self.n;
-        let t = self.first_order(block, x, fw, false);
-        let tau = inverse_dynamics_by_passes(
-            &block.problem.model,
-            &mut fw.ws,
-            &fw.q,
-            &fw.qd,
-            &fw.qdd,
-            &block.problem.loads,
-        );
-        fw.tau.clear();
-        fw.tau.extend_from_slice(tau);
-        let rows = self.rows(block);
         if block.outputs.torques {
             values[..n].copy_from_slice(&fw.tau);
         } else if let Some(ts) = self.tau {
             for i in 0..n {
                 values[i] = fw.w[ts + i] - fw.tau[i];
             }
-        }
-        if let Some(c) = block.outputs.objective_weight {
-            values[rows] = c * t * objective_with(self, fw, &self.joints, None);
         }
     }
 
@@ -382,17 +394,16 @@ impl FastPlan {
         let n = self.n;
         let wd = self.width;
         let ni = block.inputs;
-        let t = self.first_order(block, x, fw, true);
+        let t = self.first_order(block, x, fw, Need::Derivatives);
         let rows = self.rows(block);
         let outputs = rows + usize::from(block.outputs.objective_weight.is_some());
+        self.torque_values(block, fw, values);
         fw.dy.clear();
         fw.dy.resize(outputs * wd, 0.0);
         if block.outputs.torques {
-            values[..n].copy_from_slice(&fw.tau);
             fw.dy[..n * wd].copy_from_slice(&fw.dtau);
         } else if let Some(ts) = self.tau {
             for i in 0..n {
-                values[i] = fw.w[ts + i] - fw.tau[i];
                 for a in 0..wd {
                     fw.dy[i * wd + a] = -fw.dtau[i * wd + a];
                 }
@@ -459,7 +470,12 @@ impl FastPlan {
             0.0
         };
         let effort_di = self.effort.is_some() && self.tau.is_none() && sigma != 0.0;
-        let t = self.first_order(block, x, fw, effort_di);
+        let need = if effort_di {
+            Need::Derivatives
+        } else {
+            Need::Kinematics
+        };
+        let t = self.first_order(block, x, fw, need);
         let c = block.outputs.objective_weight.unwrap_or(0.0);
         // Weights mu of the torques' second derivatives.
         fw.mu.clear();
