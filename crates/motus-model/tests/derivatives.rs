@@ -6,7 +6,7 @@
 mod trees;
 
 use motus_model::derivatives::{
-    inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
+    inverse_dynamics_by_passes, inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
     inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_gradient_hessian,
     inverse_dynamics_weighted_hessian, inverse_dynamics_weighted_hessian_hyperdual,
     point_jacobian_ad, point_weighted_hessian, point_weighted_hessian_add, DerivativeWorkspace,
@@ -195,6 +195,39 @@ fn workspace_reuse_leaves_no_state_behind() {
         let mut ws2 = DerivativeWorkspace::new(&model);
         let fresh = inverse_dynamics_derivatives(&model, &mut ws2, &q1, &qd1, &qdd1, &ext);
         assert_eq!(&first, fresh, "{}", model.name);
+    }
+}
+
+/// tau by the derivative passes is the RNEA's (to rounding) at each point, runs the
+/// passes again at a new point, and the first derivatives that follow at the same
+/// point (reusing those passes) are a fresh workspace's, bit for bit.
+#[test]
+fn torques_by_passes_match_the_rnea_and_serve_the_derivatives() {
+    let mut rng = Rng(13);
+    for model in fixed_models() {
+        let n = model.dof();
+        let ext = random_forces(&model, &mut rng);
+        let mut ws = DerivativeWorkspace::new(&model);
+        let mut data = Data::<f64>::new(&model);
+        let mut previous: Option<Vec<f64>> = None;
+        for _ in 0..2 {
+            let (q, qd, qdd) = random_state(&model, &mut rng);
+            let want = inverse_dynamics(&model, &mut data, &q, &qd, &qdd, &ext).to_vec();
+            let got = inverse_dynamics_by_passes(&model, &mut ws, &q, &qd, &qdd, &ext).to_vec();
+            let tol = 1e-13 * (1.0 + max_abs(&want)) * n as f64;
+            assert_matrix_close("tau by passes", &model, &got, &want, tol);
+            assert_ne!(
+                previous.as_ref(),
+                Some(&got),
+                "{}: stale torques",
+                model.name
+            );
+            let after = inverse_dynamics_derivatives(&model, &mut ws, &q, &qd, &qdd, &ext).clone();
+            let mut fresh_ws = DerivativeWorkspace::new(&model);
+            let fresh = inverse_dynamics_derivatives(&model, &mut fresh_ws, &q, &qd, &qdd, &ext);
+            assert_eq!(&after, fresh, "{}", model.name);
+            previous = Some(got);
+        }
     }
 }
 

@@ -1286,3 +1286,66 @@ impl Nlp for Transcription {
         Self::check_finite(values, "the Hessian")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::{build_problem, TaskSpec};
+    use crate::Formulation;
+    use std::path::PathBuf;
+
+    /// The point blocks' values by their structured plans (the f64 derivative passes)
+    /// equal the blocks' own evaluation (the plain inverse dynamics) to rounding, for
+    /// torque rows (differential inclusion), defect rows (direct collocation) and an
+    /// effort objective.
+    #[test]
+    fn plan_values_equal_the_blocks_own_evaluation() {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm");
+        let case1 = std::fs::read_to_string(dir.join("case1.toml")).expect("example");
+        let effort = "[[objective]]\nterm = \"effort\"\nweight = 0.01\n\n[method]";
+        let text = case1.replacen("[method]", effort, 1);
+        let spec: TaskSpec = toml::from_str(&text).expect("task");
+        for f in [
+            Formulation::DifferentialInclusion,
+            Formulation::DirectCollocation,
+        ] {
+            let mut p = build_problem(&spec, "case1.toml", &dir).expect("problem");
+            p.method.formulation = f;
+            p.method.intervals = 10;
+            let mut t = Transcription::new(p).expect("transcription");
+            let x: Vec<f64> = t
+                .initial_guess()
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v + 0.05 * (i as f64).sin())
+                .collect();
+            let mut compared = 0;
+            for bi in 0..t.blocks.len() {
+                let blk = &t.blocks[bi];
+                let (BlockFn::Point(pb), Some(plan)) = (&blk.f, &blk.fast) else {
+                    continue;
+                };
+                let mut local = vec![];
+                Transcription::gather(&blk.vars, &x, &mut local);
+                let outputs = blk.f.outputs();
+                let (mut by_plan, mut own) = (vec![0.0; outputs], vec![0.0; outputs]);
+                assert!(plan.values(pb, bi, &local, &mut by_plan, &mut t.fw));
+                blk.f.eval(&local, &mut own, &mut t.s0);
+                let scale = own.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for (r, (a, b)) in by_plan.iter().zip(&own).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-12 * scale,
+                        "{f:?} block {bi} row {r}: {a} vs {b}"
+                    );
+                }
+                assert!(blk.has_objective, "{f:?} block {bi}: no effort output");
+                assert!(
+                    own.iter().all(|v| *v != 0.0),
+                    "{f:?} block {bi}: a zero output"
+                );
+                compared += 1;
+            }
+            assert!(compared > 0, "{f:?}: no point block has a plan");
+        }
+    }
+}
