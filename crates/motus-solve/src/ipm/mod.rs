@@ -10,7 +10,8 @@
 //!
 //! The algorithm is IPOPT's (Waechter and Biegler, Math. Program. 106, 2006):
 //! gradient-based scaling, bound relaxation, a least-squares start for the
-//! multipliers, the scaled optimality error and its termination tests,
+//! multipliers (or a warm start's, with IPOPT's warm-start bound push and multiplier
+//! floor), the scaled optimality error and its termination tests,
 //! fraction-to-the-boundary steps with separate primal and dual step sizes,
 //! inertia correction of the Hessian block, the filter line search with
 //! second-order corrections (Waechter and Biegler, SIAM J. Optim. 16, 2005),
@@ -42,6 +43,13 @@ use std::time::Instant;
 
 /// IPOPT's bound_push and bound_frac: how far inside its bounds a start is moved.
 const BOUND_PUSH: f64 = 1e-2;
+/// With a warm start (IPOPT's warm_start_bound_push): the start is near a solution,
+/// whose active bounds a 1e-2 push would undo.
+const WARM_BOUND_PUSH: f64 = 1e-6;
+/// With a warm start, the floor of the bound multipliers (IPOPT's
+/// warm_start_mult_bound_push), scaled: the inactive bounds' multipliers are near
+/// zero at a solution, and a larger floor would restart the barrier parameter high.
+const WARM_MULTIPLIER_FLOOR: f64 = 1e-8;
 /// IPOPT's bound_relax_factor.
 const BOUND_RELAX: f64 = 1e-8;
 /// IPOPT's nlp_scaling_max_gradient.
@@ -615,11 +623,28 @@ impl<'a> Ipm<'a> {
         let (n, m) = (p.n, p.m);
         let fixed = p.fixed();
         let mut x = p.x0.clone();
+        // Like pounce: a warm start that does not fit, or is not finite, is ignored.
+        let warm = options.warm_start.as_ref().filter(|ws| {
+            ws.constraint_multipliers.len() == m
+                && ws.bound_multipliers_lower.len() == n
+                && ws.bound_multipliers_upper.len() == n
+                && ws
+                    .constraint_multipliers
+                    .iter()
+                    .chain(&ws.bound_multipliers_lower)
+                    .chain(&ws.bound_multipliers_upper)
+                    .all(|v| v.is_finite())
+        });
+        let push = if warm.is_some() {
+            WARM_BOUND_PUSH
+        } else {
+            BOUND_PUSH
+        };
         for j in 0..n {
             x[j] = if fixed[j] {
                 p.x_l[j]
             } else {
-                push_inside(x[j], p.x_l[j], p.x_u[j])
+                push_inside(x[j], p.x_l[j], p.x_u[j], push)
             };
         }
         // Gradient-based scaling at the start point (IPOPT's default).
@@ -752,22 +777,10 @@ impl<'a> Ipm<'a> {
         // Slacks start at the constraint values, pushed inside their bounds.
         for (i, &(l, u)) in slack_bounds.iter().enumerate() {
             if ipm.rows[i] == Row::Inequality {
-                ipm.w[n + i] = push_inside(ipm.at.g[i], l, u);
+                ipm.w[n + i] = push_inside(ipm.at.g[i], l, u, push);
             }
         }
         ipm.z = vec![1.0; ipm.bounds.len()];
-        // Like pounce: a warm start that does not fit, or is not finite, is ignored.
-        let warm = options.warm_start.as_ref().filter(|ws| {
-            ws.constraint_multipliers.len() == m
-                && ws.bound_multipliers_lower.len() == n
-                && ws.bound_multipliers_upper.len() == n
-                && ws
-                    .constraint_multipliers
-                    .iter()
-                    .chain(&ws.bound_multipliers_lower)
-                    .chain(&ws.bound_multipliers_upper)
-                    .all(|v| v.is_finite())
-        });
         if let Some(ws) = warm {
             for i in 0..m {
                 ipm.lambda[i] = ws.constraint_multipliers[i] * obj_scale / ipm.row_scale[i];
@@ -789,7 +802,7 @@ impl<'a> Ipm<'a> {
                         -l
                     }
                 };
-                ipm.z[k] = v.max(1e-3);
+                ipm.z[k] = v.max(WARM_MULTIPLIER_FLOOR);
             }
         } else {
             ipm.least_squares_multipliers();
@@ -1536,20 +1549,20 @@ struct Accepted {
 
 /// IPOPT's initial-point rule: at least `BOUND_PUSH` (relative) inside each
 /// finite bound, and never past the middle of a narrow box.
-fn push_inside(v: f64, l: f64, u: f64) -> f64 {
+fn push_inside(v: f64, l: f64, u: f64, push: f64) -> f64 {
     let width = u - l;
     let mut v = v;
     if l.is_finite() {
-        let p = (BOUND_PUSH * l.abs().max(1.0)).min(if width.is_finite() {
-            BOUND_PUSH * width
+        let p = (push * l.abs().max(1.0)).min(if width.is_finite() {
+            push * width
         } else {
             f64::INFINITY
         });
         v = v.max(l + p);
     }
     if u.is_finite() {
-        let p = (BOUND_PUSH * u.abs().max(1.0)).min(if width.is_finite() {
-            BOUND_PUSH * width
+        let p = (push * u.abs().max(1.0)).min(if width.is_finite() {
+            push * width
         } else {
             f64::INFINITY
         });
