@@ -3,10 +3,12 @@
 //! (`auto`: the compact interior-point method, pounce as its fallback) and with
 //! pounce alone, and the cost of one NLP evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
 //! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
-//! the per-evaluation costs.
+//! the per-evaluation costs. `staged` is case 1 at N = 1000 solved as `continuation =
+//! [50]` does: the whole `solve_task` (both stages, the fine mesh's transcription and
+//! the trajectory reconstruction included), against the cold solve of the same mesh.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-use motus_ocp::{load_task, DiscretizationKind, Formulation, Transcription};
+use motus_ocp::{load_task, solve_task, DiscretizationKind, Formulation, Transcription};
 use motus_solve::{AutoSolver, HessianMode, Nlp, NlpSolver, PounceSolver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -158,5 +160,39 @@ fn solves(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, evaluations, solves);
+fn staged(c: &mut Criterion) {
+    let mut g = c.benchmark_group("staged");
+    g.sample_size(10);
+    for (name, f) in [
+        ("di_cd", Formulation::DifferentialInclusion),
+        ("dc_cd", Formulation::DirectCollocation),
+    ] {
+        let p = problem("case1", f, DiscretizationKind::CentralDifference, 1000);
+        let options = SolverOptions::default();
+        g.bench_function(BenchmarkId::new(format!("cold/case1_{name}"), 1000), |b| {
+            b.iter_batched(
+                || Transcription::new(p.clone()).unwrap(),
+                |mut nlp| AutoSolver.solve(&mut nlp, &options, &mut |_| {}).iterations,
+                BatchSize::LargeInput,
+            )
+        });
+        let mut from50 = p.clone();
+        from50.method.continuation = vec![50];
+        g.bench_function(
+            BenchmarkId::new(format!("from50/case1_{name}"), 1000),
+            |b| {
+                b.iter(|| {
+                    let (o, _) =
+                        solve_task(from50.clone(), &AutoSolver, &options, None, &mut |_| {})
+                            .unwrap();
+                    assert!(o.solution.status.is_success());
+                    o.total_iterations()
+                })
+            },
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, evaluations, solves, staged);
 criterion_main!(benches);

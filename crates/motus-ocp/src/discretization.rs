@@ -226,6 +226,29 @@ impl Discretization {
         }
     }
 
+    /// q(s) and q'(s) on a C1 curve, for warm-starting a finer mesh: central
+    /// differences by the cubic Hermite of the node values and central slopes (their
+    /// linear interpolation in [`Self::sample`] has kinks that a finer mesh's second
+    /// differences would turn into spikes in q''), the others as [`Self::sample`].
+    pub fn sample_smooth(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64]) {
+        if self.kind != DiscretizationKind::CentralDifference {
+            let mut ddq = vec![0.0; self.dof];
+            return self.sample(x, s, q, dq, &mut ddq);
+        }
+        let h = 1.0 / self.intervals as f64;
+        let s = s.clamp(0.0, 1.0);
+        let i = ((s / h).floor() as usize).min(self.intervals - 1);
+        let u = (s - i as f64 * h) / h;
+        let [c, dc] = hermite_basis(u);
+        let (a, b) = (&self.points[i], &self.points[i + 1]);
+        for j in 0..self.dof {
+            let (qa, qb) = (a.q[j].eval(x), b.q[j].eval(x));
+            let (va, vb) = (a.dq[j].eval(x), b.dq[j].eval(x));
+            q[j] = c[0] * qa + c[1] * h * va + c[2] * qb + c[3] * h * vb;
+            dq[j] = (dc[0] * qa + dc[2] * qb) / h + dc[1] * va + dc[3] * vb;
+        }
+    }
+
     /// Forms at any s (Hermite, B-spline, Chebyshev; CD only at nodes).
     pub fn forms_at(&self, s: f64) -> PointForms {
         let n = self.dof;
@@ -334,24 +357,32 @@ fn central_difference(n: usize, nint: usize) -> Discretization {
     }
 }
 
+/// The cubic Hermite basis at u in [0, 1] and its derivatives: the weights of
+/// (q_0, h v_0, q_1, h v_1) in q(u), and in dq/du.
+pub fn hermite_basis(u: f64) -> [[f64; 4]; 2] {
+    let (u2, u3) = (u * u, u * u * u);
+    [
+        [
+            2.0 * u3 - 3.0 * u2 + 1.0,
+            u3 - 2.0 * u2 + u,
+            -2.0 * u3 + 3.0 * u2,
+            u3 - u2,
+        ],
+        [
+            6.0 * u2 - 6.0 * u,
+            3.0 * u2 - 4.0 * u + 1.0,
+            -6.0 * u2 + 6.0 * u,
+            3.0 * u2 - 2.0 * u,
+        ],
+    ]
+}
+
 /// Cubic Hermite forms on interval i at local parameter u.
 fn hermite_forms(n: usize, nint: usize, i: usize, u: f64, s: f64) -> PointForms {
     let h = 1.0 / nint as f64;
     let qv = |m: usize, j: usize| 2 * m * n + j;
     let vv = |m: usize, j: usize| (2 * m + 1) * n + j;
-    let (u2, u3) = (u * u, u * u * u);
-    let b = [
-        2.0 * u3 - 3.0 * u2 + 1.0,
-        u3 - 2.0 * u2 + u,
-        -2.0 * u3 + 3.0 * u2,
-        u3 - u2,
-    ];
-    let db = [
-        6.0 * u2 - 6.0 * u,
-        3.0 * u2 - 4.0 * u + 1.0,
-        -6.0 * u2 + 6.0 * u,
-        3.0 * u2 - 2.0 * u,
-    ];
+    let [b, db] = hermite_basis(u);
     let ddb = [
         12.0 * u - 6.0,
         6.0 * u - 4.0,

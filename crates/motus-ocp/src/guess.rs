@@ -472,18 +472,12 @@ fn interpolate(prev: &Samples, t: f64, q: &mut [f64], qd: &mut [f64]) {
     } else {
         0.0
     };
-    let (u2, u3) = (u * u, u * u * u);
-    let (h00, h10, h01, h11) = (
-        2.0 * u3 - 3.0 * u2 + 1.0,
-        u3 - 2.0 * u2 + u,
-        -2.0 * u3 + 3.0 * u2,
-        u3 - u2,
-    );
+    let [w, _] = crate::discretization::hermite_basis(u);
     for c in 0..q.len() {
-        q[c] = h00 * prev.q[i][c]
-            + h10 * h * prev.qd[i][c]
-            + h01 * prev.q[j][c]
-            + h11 * h * prev.qd[j][c];
+        q[c] = w[0] * prev.q[i][c]
+            + w[1] * h * prev.qd[i][c]
+            + w[2] * prev.q[j][c]
+            + w[3] * h * prev.qd[j][c];
         qd[c] = (1.0 - u) * prev.qd[i][c] + u * prev.qd[j][c];
     }
 }

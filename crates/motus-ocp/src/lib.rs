@@ -9,6 +9,7 @@
 //! * [`ad`]: exact Jacobians and Hessians of those pieces by forward-mode AD;
 //! * [`fast`], [`kinematic`]: closed-form derivatives of the point and kinematic blocks;
 //! * [`transcription`]: the NLP (variables, bounds, sparsity, evaluations);
+//! * [`sites`]: what each variable and row stands for, to move multipliers between meshes;
 //! * [`guess`]: initial guesses (inverse kinematics at the targets, warm starts);
 //! * [`solve`]: solving, and the continuous trajectory reconstructed from a solution.
 
@@ -20,6 +21,7 @@ pub mod fast;
 pub mod guess;
 pub mod kinematic;
 pub mod shooting;
+pub mod sites;
 pub mod solve;
 pub mod task;
 pub mod transcription;

@@ -9,7 +9,10 @@
 //! [`solve_task`] adds coarse-to-fine continuation: the problem is solved on each of
 //! `method.continuation`'s coarser meshes in turn, then on `method.intervals`, each
 //! stage starting from the previous stage's trajectory ([`crate::guess::warm_start`]),
-//! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9).
+//! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9),
+//! and, after a converged stage of the same scheme and obstacles, from its multipliers
+//! moved onto the new mesh ([`crate::sites`]), which the interior-point method takes as
+//! a warm start (small bound push and multiplier floor, so a small barrier parameter).
 //! With obstacles (and `method.obstacle_continuation`), a first stage on the first mesh
 //! leaves them out: its optimum is a far better start than a guess through an obstacle.
 
@@ -18,7 +21,7 @@ use crate::task::{Formulation, Problem};
 use crate::transcription::{Transcription, TranscriptionError};
 use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
 use motus_model::Data;
-use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
+use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions, WarmStart};
 
 /// A trajectory sampled at increasing times, arrays indexed [sample][joint].
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -105,6 +108,10 @@ pub fn solve_task(
     let started = std::time::Instant::now();
     let mut stages = Vec::new();
     let mut previous: Option<Samples> = start.cloned();
+    // The previous converged stage's transcription and multipliers, with its obstacles
+    // (the obstacle stage starts without: an obstacle-free path crosses the obstacles,
+    // where multipliers from nothing would pin the clearances near zero).
+    let mut solved: Option<(Transcription, WarmStart, bool)> = None;
     let last = meshes.len() - 1;
     let mut first_fallback = None;
     for (k, &(intervals, obstacles)) in meshes.iter().enumerate() {
@@ -115,6 +122,9 @@ pub fn solve_task(
             nlp.set_initial_point(&x);
         }
         let mut opts = options.clone();
+        if let Some((from, multipliers, _)) = solved.as_ref().filter(|s| s.2 == obstacles) {
+            opts.warm_start = nlp.multipliers_from(from, multipliers);
+        }
         if let Some(limit) = options.max_seconds {
             // One budget for all stages.
             opts.max_seconds = Some((limit - started.elapsed().as_secs_f64()).max(1e-3));
@@ -144,9 +154,32 @@ pub fn solve_task(
             }
             return Ok((outcome, nlp));
         }
-        previous = Some(outcome.trajectory);
+        let converged = matches!(
+            outcome.solution.status,
+            SolveStatus::Solved | SolveStatus::SolvedToAcceptableLevel
+        );
+        previous = Some(handover(&nlp, &outcome.solution.x, outcome.trajectory));
+        solved = converged.then(|| (nlp, WarmStart::from_solution(&outcome.solution), obstacles));
     }
     unreachable!("the last mesh returns")
+}
+
+/// The trajectory the next stage starts from: the stage's own, with q and qd on the
+/// discretization's C1 curve ([`crate::discretization::Discretization::sample_smooth`]).
+fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
+    let Some(d) = &nlp.discretization else {
+        return samples;
+    };
+    let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
+    let t_final = nlp.final_time(x);
+    let mut dq = vec![0.0; d.dof];
+    for ((t, q), qd) in samples.time.iter().zip(&mut samples.q).zip(&mut samples.qd) {
+        d.sample_smooth(xs, t / t_final, q, &mut dq);
+        for (v, d) in qd.iter_mut().zip(&dq) {
+            *v = d / t_final;
+        }
+    }
+    samples
 }
 
 /// The problem of one continuation stage: `intervals` intervals, the file's B-spline

@@ -20,8 +20,9 @@ use crate::discretization::{Discretization, DiscretizationKind, LinearForm, Poin
 use crate::fast::{FastPlan, FastWork};
 use crate::kinematic::KinematicWork;
 use crate::shooting::ShootingBlock;
+use crate::sites::{spacings, transfer, Family, PathBound, Site};
 use crate::task::{FinalTime, Formulation, HessianChoice, Problem, Term};
-use motus_solve::{EvalError, Nlp, NlpDims};
+use motus_solve::{EvalError, Nlp, NlpDims, WarmStart};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -128,6 +129,9 @@ pub struct Transcription {
     g_lower: Vec<f64>,
     g_upper: Vec<f64>,
     x0: Vec<f64>,
+    /// What each variable and row stands for (multiplier transfer between meshes).
+    var_sites: Vec<Site>,
+    row_sites: Vec<Site>,
     /// Why the default guess is not the IK one `guess = "auto"` asked for, if so.
     guess_fallback: Option<crate::guess::GuessError>,
     blocks: Vec<Block>,
@@ -176,16 +180,19 @@ struct Builder {
     n_cons: usize,
     g_lower: Vec<f64>,
     g_upper: Vec<f64>,
+    sites: Vec<Site>,
     linear: Vec<LinearRow>,
 }
 
 impl Builder {
-    fn row(&mut self, lo: f64, hi: f64) -> usize {
+    fn row(&mut self, lo: f64, hi: f64, site: Site) -> usize {
         self.g_lower.push(lo);
         self.g_upper.push(hi);
+        self.sites.push(site);
         self.n_cons += 1;
         self.n_cons - 1
     }
+    #[allow(clippy::too_many_arguments)]
     fn linear_row(
         &mut self,
         terms: Vec<(usize, f64)>,
@@ -193,8 +200,9 @@ impl Builder {
         t_power: i32,
         lo: f64,
         hi: f64,
+        site: Site,
     ) {
-        let row = self.row(lo, hi);
+        let row = self.row(lo, hi, site);
         self.linear.push(LinearRow {
             row,
             terms,
@@ -233,8 +241,13 @@ impl Transcription {
             n_cons: 0,
             g_lower: vec![],
             g_upper: vec![],
+            sites: vec![],
             linear: vec![],
         };
+        let mut var_sites: Vec<Site> = time_var
+            .map(|_| Site::fixed(Family::Time))
+            .into_iter()
+            .collect();
         let mut blocks = Vec::new();
         let mut objective_linear = Vec::new();
         let has_integral = p
@@ -271,10 +284,13 @@ impl Transcription {
             }
             let tau_offset = n_vars;
             let tau_count = (nint + 1) * n;
-            for _ in 0..=nint {
-                for &(lo, hi) in &p.torque_bounds {
+            let grid: Vec<f64> = (0..=nint).map(|i| i as f64 / nint as f64).collect();
+            let grid_weights = spacings(&grid);
+            for i in 0..=nint {
+                for (j, &(lo, hi)) in p.torque_bounds.iter().enumerate() {
                     x_lower.push(lo);
                     x_upper.push(hi);
+                    var_sites.push(Site::path(Family::Tau(j), grid[i], grid_weights[i]));
                 }
             }
             n_vars += tau_count;
@@ -300,12 +316,13 @@ impl Transcription {
                 with_objective: has_integral,
             };
             let mut rows = Vec::new();
-            for _ in 0..block.final_rows() {
-                rows.push(b.row(0.0, 0.0));
+            for r in 0..block.final_rows() {
+                rows.push(b.row(0.0, 0.0, Site::fixed(Family::ShootingFinal(r))));
             }
-            for &j in &bounded_joints {
-                for _ in 0..nint {
-                    rows.push(b.row(p.q_bounds[j].0, p.q_bounds[j].1));
+            for (r, &j) in bounded_joints.iter().enumerate() {
+                for i in 1..=nint {
+                    let site = Site::path(Family::ShootingBound(r), grid[i], grid_weights[i]);
+                    rows.push(b.row(p.q_bounds[j].0, p.q_bounds[j].1, site));
                 }
             }
             blocks.push(Block {
@@ -352,13 +369,25 @@ impl Transcription {
             n_vars += d.state_variables;
             x_lower.resize(n_vars, f64::NEG_INFINITY);
             x_upper.resize(n_vars, f64::INFINITY);
+            let node_weights = spacings(&d.node_times);
+            let per_node = d.state_variables / d.node_times.len();
+            for v in 0..d.state_variables {
+                let (m, r) = (v / per_node, v % per_node);
+                let family = if r < n {
+                    Family::State(r)
+                } else {
+                    Family::StateRate(r - n)
+                };
+                var_sites.push(Site::path(family, d.node_times[m], node_weights[m]));
+            }
             let points = d.points.len();
             let (tau_offset, tau_count) = if formulation == Formulation::DirectCollocation {
                 let off = n_vars;
-                for _ in 0..points {
-                    for &(lo, hi) in &p.torque_bounds {
+                for (pf, &w) in d.points.iter().zip(&d.weights) {
+                    for (j, &(lo, hi)) in p.torque_bounds.iter().enumerate() {
                         x_lower.push(lo);
                         x_upper.push(hi);
+                        var_sites.push(Site::path(Family::Tau(j), pf.s, w));
                     }
                 }
                 n_vars += points * n;
@@ -417,18 +446,17 @@ impl Transcription {
                         .collect()
                 };
                 let mut rows = Vec::new();
+                let mut bounds: Vec<(f64, f64)> = Vec::new();
                 if torques {
-                    for &(lo, hi) in &p.torque_bounds {
-                        rows.push(b.row(lo, hi));
-                    }
+                    bounds.extend(&p.torque_bounds);
                 }
                 if defects.is_some() {
-                    for _ in 0..n {
-                        rows.push(b.row(0.0, 0.0));
-                    }
+                    bounds.extend(std::iter::repeat_n((0.0, 0.0), n));
                 }
-                for pb in &p.point_bounds {
-                    rows.push(b.row(pb.lower, pb.upper));
+                bounds.extend(p.point_bounds.iter().map(|pb| (pb.lower, pb.upper)));
+                for (r, (lo, hi)) in bounds.into_iter().enumerate() {
+                    let site = Site::path(Family::PointRow(r), pf.s, d.weights[k]);
+                    rows.push(b.row(lo, hi, site));
                 }
                 let block = PointBlock {
                     problem: Arc::clone(&problem),
@@ -467,11 +495,12 @@ impl Transcription {
 
             // Collision clearances at every evaluation point.
             if !p.collisions.is_empty() {
-                for pf in &d.points {
-                    let rows = p
-                        .collisions
-                        .iter()
-                        .map(|_| b.row(p.collision_margin, f64::INFINITY))
+                for (pf, &w) in d.points.iter().zip(&d.weights) {
+                    let rows = (0..p.collisions.len())
+                        .map(|c| {
+                            let site = Site::path(Family::Collision(c), pf.s, w);
+                            b.row(p.collision_margin, f64::INFINITY, site)
+                        })
                         .collect();
                     let f = BlockFn::Collision(CollisionBlock {
                         problem: Arc::clone(&problem),
@@ -486,7 +515,7 @@ impl Transcription {
             // Final end-effector targets.
             if !p.final_points.is_empty() {
                 let rows = (0..3 * p.final_points.len())
-                    .map(|_| b.row(0.0, 0.0))
+                    .map(|r| b.row(0.0, 0.0, Site::fixed(Family::Target(r))))
                     .collect();
                 let f = BlockFn::Target(TargetBlock {
                     problem: Arc::clone(&problem),
@@ -503,39 +532,45 @@ impl Transcription {
             let qf = p.q_final.as_deref().unwrap_or(&zeros);
             let qdf = p.qd_final.as_deref().unwrap_or(&zeros);
             conditions.push((&d.end, qf, qdf));
+            let mut condition = 0;
             for (forms, q, qd) in conditions {
                 for j in 0..n {
-                    if !q[j].is_nan() {
-                        equate(
-                            &mut b,
-                            &mut x_lower,
-                            &mut x_upper,
-                            shift(&forms.q[j]),
-                            0.0,
-                            q[j],
-                            time_var,
-                            fixed_t,
-                        );
-                    }
-                    if !qd[j].is_nan() {
-                        equate(
-                            &mut b,
-                            &mut x_lower,
-                            &mut x_upper,
-                            shift(&forms.dq[j]),
-                            qd[j],
-                            0.0,
-                            time_var,
-                            fixed_t,
-                        );
+                    for (value, form, t_coef, rhs) in [
+                        (q[j], &forms.q[j], 0.0, q[j]),
+                        (qd[j], &forms.dq[j], qd[j], 0.0),
+                    ] {
+                        if !value.is_nan() {
+                            equate(
+                                &mut b,
+                                &mut x_lower,
+                                &mut x_upper,
+                                shift(form),
+                                t_coef,
+                                rhs,
+                                time_var,
+                                fixed_t,
+                                Site::fixed(Family::Boundary(condition)),
+                            );
+                        }
+                        condition += 1;
                     }
                 }
             }
-            for e in &d.equalities {
-                b.linear_row(shift(e), 0.0, 0, 0.0, 0.0);
+            for (r, e) in d.equalities.iter().enumerate() {
+                // At the mean time of its nodes, one interval wide.
+                let s = e
+                    .terms
+                    .iter()
+                    .map(|&(v, _)| d.node_times[v / per_node])
+                    .sum::<f64>()
+                    / e.terms.len().max(1) as f64;
+                let site = Site::path(Family::Continuity(r % n), s, 1.0 / d.intervals as f64);
+                b.linear_row(shift(e), 0.0, 0, 0.0, 0.0, site);
             }
             // Point-wise bounds at the evaluation points.
-            for pf in &d.points {
+            for (pf, &w) in d.points.iter().zip(&d.weights) {
+                let at =
+                    |j: usize, what: PathBound| Site::path(Family::PathBound(j, what), pf.s, w);
                 for j in 0..n {
                     let (lo, hi) = p.q_bounds[j];
                     if lo.is_finite() || hi.is_finite() {
@@ -546,20 +581,39 @@ impl Transcription {
                                 x_lower[v] = x_lower[v].max(lo);
                                 x_upper[v] = x_upper[v].min(hi);
                             }
-                            None => b.linear_row(f, 0.0, 0, lo, hi),
+                            None => b.linear_row(f, 0.0, 0, lo, hi, at(j, PathBound::Position)),
                         }
                     }
-                    for (limit, form, power) in [
-                        (p.velocity_bounds[j], &pf.dq[j], 1),
-                        (p.acceleration_bound.unwrap_or(f64::INFINITY), &pf.ddq[j], 2),
+                    for (limit, form, power, kinds) in [
+                        (
+                            p.velocity_bounds[j],
+                            &pf.dq[j],
+                            1,
+                            [
+                                PathBound::VelocityBelow,
+                                PathBound::VelocityAbove,
+                                PathBound::Velocity,
+                            ],
+                        ),
+                        (
+                            p.acceleration_bound.unwrap_or(f64::INFINITY),
+                            &pf.ddq[j],
+                            2,
+                            [
+                                PathBound::AccelerationBelow,
+                                PathBound::AccelerationAbove,
+                                PathBound::Acceleration,
+                            ],
+                        ),
                     ] {
                         if !limit.is_finite() {
                             continue;
                         }
                         let f = shift(form);
                         if time_var.is_some() {
-                            b.linear_row(f.clone(), -limit, power, f64::NEG_INFINITY, 0.0);
-                            b.linear_row(f, limit, power, 0.0, f64::INFINITY);
+                            let (below, above) = (at(j, kinds[0]), at(j, kinds[1]));
+                            b.linear_row(f.clone(), -limit, power, f64::NEG_INFINITY, 0.0, below);
+                            b.linear_row(f, limit, power, 0.0, f64::INFINITY, above);
                         } else {
                             let m = limit * fixed_t.powi(power);
                             match form.single_variable() {
@@ -568,7 +622,7 @@ impl Transcription {
                                     x_lower[v] = x_lower[v].max(-m);
                                     x_upper[v] = x_upper[v].min(m);
                                 }
-                                None => b.linear_row(f, 0.0, 0, -m, m),
+                                None => b.linear_row(f, 0.0, 0, -m, m, at(j, kinds[2])),
                             }
                         }
                     }
@@ -626,6 +680,8 @@ impl Transcription {
             g_lower: b.g_lower,
             g_upper: b.g_upper,
             x0,
+            var_sites,
+            row_sites: b.sites,
             guess_fallback,
             blocks,
             linear: b.linear,
@@ -657,6 +713,7 @@ impl Transcription {
             values_f: 0.0,
             problem: Arc::clone(&problem),
         };
+        debug_assert_eq!((t.var_sites.len(), t.row_sites.len()), (n_vars, n_cons));
         t.build_structure();
         if t.problem.method.solver == crate::task::SolverChoice::Ipm && !t.has_exact_hessian() {
             return Err(TranscriptionError::Unsupported(
@@ -746,6 +803,44 @@ impl Transcription {
             }
         }
         self.hess_structure = Some(hess);
+    }
+
+    /// What each variable stands for (see [`crate::sites`]).
+    pub fn variable_sites(&self) -> &[Site] {
+        &self.var_sites
+    }
+
+    /// What each constraint row stands for (see [`crate::sites`]).
+    pub fn row_sites(&self) -> &[Site] {
+        &self.row_sites
+    }
+
+    /// Multipliers for this transcription from those of `from`, the same task on
+    /// another mesh (see [`crate::sites`]); `None` when the formulation or the
+    /// discretization differ, or the multipliers do not fit `from`.
+    pub fn multipliers_from(
+        &self,
+        from: &Transcription,
+        multipliers: &WarmStart,
+    ) -> Option<WarmStart> {
+        let same_scheme = self.formulation == from.formulation
+            && self.discretization_kind() == from.discretization_kind();
+        let fits = multipliers.constraint_multipliers.len() == from.n_cons
+            && multipliers.bound_multipliers_lower.len() == from.n_vars
+            && multipliers.bound_multipliers_upper.len() == from.n_vars;
+        if !same_scheme || !fits {
+            return None;
+        }
+        let vars = |v: &[f64]| transfer(&from.var_sites, v, &self.var_sites);
+        Some(WarmStart {
+            constraint_multipliers: transfer(
+                &from.row_sites,
+                &multipliers.constraint_multipliers,
+                &self.row_sites,
+            ),
+            bound_multipliers_lower: vars(&multipliers.bound_multipliers_lower),
+            bound_multipliers_upper: vars(&multipliers.bound_multipliers_upper),
+        })
     }
 
     pub fn variables(&self) -> usize {
@@ -1101,6 +1196,7 @@ fn equate(
     value: f64,
     time_var: Option<usize>,
     fixed_t: f64,
+    site: Site,
 ) {
     let constant_rhs = t_coef == 0.0 || time_var.is_none();
     let rhs = value
@@ -1117,9 +1213,9 @@ fn equate(
                 return;
             }
         }
-        b.linear_row(form, 0.0, 0, rhs, rhs);
+        b.linear_row(form, 0.0, 0, rhs, rhs, site);
     } else {
-        b.linear_row(form, -t_coef, 1, value, value);
+        b.linear_row(form, -t_coef, 1, value, value, site);
     }
 }
 

@@ -253,3 +253,136 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
     .unwrap();
     assert!(s.stages.is_empty());
 }
+
+/// Every variable and row has a site, and moving multipliers onto the same mesh keeps
+/// every one of them: each family's sites are told apart by their times (or order).
+#[test]
+fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
+    let mut tasks: Vec<Problem> = Vec::new();
+    for (f, d) in common::pairs() {
+        let n = if d == DiscretizationKind::Chebyshev {
+            8
+        } else {
+            12
+        };
+        let mut p = problem("2", f, d, Some(n));
+        p.method.control_points = None;
+        tasks.push(p);
+    }
+    for name in [
+        "upper-body/reach-around-obstacle.toml",
+        "upper-body/reach.toml",
+    ] {
+        tasks.push(load_task(&example(name)).unwrap().1);
+    }
+    for p in tasks {
+        let label = format!("{:?} {:?}", p.method.formulation, p.method.discretization);
+        let a = Transcription::new(p.clone()).unwrap();
+        let b = Transcription::new(p).unwrap();
+        let (n, m) = (a.variables(), a.constraint_count());
+        assert_eq!(
+            (a.variable_sites().len(), a.row_sites().len()),
+            (n, m),
+            "{label}"
+        );
+        let pattern = |k: usize, c: f64| -> Vec<f64> {
+            (0..k).map(|i| ((i as f64 + 1.0) * c).sin()).collect()
+        };
+        let solution = motus_solve::WarmStart {
+            constraint_multipliers: pattern(m, 0.7),
+            bound_multipliers_lower: pattern(n, 1.3).iter().map(|v| v.abs()).collect(),
+            bound_multipliers_upper: pattern(n, 2.1).iter().map(|v| v.abs()).collect(),
+        };
+        let moved = b.multipliers_from(&a, &solution).expect("same scheme");
+        for (name, got, want) in [
+            (
+                "rows",
+                &moved.constraint_multipliers,
+                &solution.constraint_multipliers,
+            ),
+            (
+                "lower",
+                &moved.bound_multipliers_lower,
+                &solution.bound_multipliers_lower,
+            ),
+            (
+                "upper",
+                &moved.bound_multipliers_upper,
+                &solution.bound_multipliers_upper,
+            ),
+        ] {
+            for (i, (g, w)) in got.iter().zip(want.iter()).enumerate() {
+                assert!(
+                    (g - w).abs() <= 1e-14 * w.abs().max(1.0),
+                    "{label} {name} {i}: {g} vs {w}"
+                );
+            }
+        }
+    }
+    // Another scheme gives no multipliers.
+    let a = Transcription::new(problem(
+        "1",
+        Formulation::DirectCollocation,
+        DiscretizationKind::Hermite,
+        Some(6),
+    ))
+    .unwrap();
+    let b = Transcription::new(problem(
+        "1",
+        Formulation::DifferentialInclusion,
+        DiscretizationKind::Hermite,
+        Some(6),
+    ))
+    .unwrap();
+    let solution = motus_solve::WarmStart {
+        constraint_multipliers: vec![0.0; a.constraint_count()],
+        bound_multipliers_lower: vec![0.0; a.variables()],
+        bound_multipliers_upper: vec![0.0; a.variables()],
+    };
+    assert!(b.multipliers_from(&a, &solution).is_none());
+}
+
+/// A continuation stage starts from the previous stage's multipliers as well as its
+/// trajectory, so the fine mesh needs fewer iterations than from the trajectory alone
+/// (and than from the default guess), and finds the same optimum.
+#[test]
+fn continuation_carries_the_multipliers_to_the_fine_mesh() {
+    for f in [
+        Formulation::DifferentialInclusion,
+        Formulation::DirectCollocation,
+    ] {
+        let fine = || problem("1", f, DiscretizationKind::CentralDifference, Some(400));
+        let cold = solve_from(fine(), None);
+        let coarse = solve_from(
+            problem("1", f, DiscretizationKind::CentralDifference, Some(50)),
+            None,
+        );
+        let primal_only = solve_from(fine(), Some(&coarse.trajectory));
+        let mut staged = fine();
+        staged.method.continuation = vec![50];
+        let staged = solve_from(staged, None);
+        let fine_stage = staged.stages.last().unwrap();
+        eprintln!(
+            "case 1 {f:?} CD N = 400: {} iterations cold, {} from the N = 50 trajectory, {} with its multipliers",
+            cold.solution.iterations, primal_only.solution.iterations, fine_stage.iterations
+        );
+        for o in [&cold, &primal_only, &staged] {
+            assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+        }
+        assert!(
+            fine_stage.iterations < primal_only.solution.iterations
+                && 3 * fine_stage.iterations <= 2 * cold.solution.iterations,
+            "fine stage {} vs {} from the trajectory, {} cold",
+            fine_stage.iterations,
+            primal_only.solution.iterations,
+            cold.solution.iterations
+        );
+        let rel = (staged.final_time - cold.final_time).abs() / cold.final_time;
+        assert!(
+            rel < 1e-9,
+            "T = {} staged vs {} cold",
+            staged.final_time,
+            cold.final_time
+        );
+    }
+}
