@@ -1188,6 +1188,15 @@ impl PointPasses {
         }
     }
 
+    /// Bytes these passes hold, themselves and their arrays.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.passes.fk.bytes()
+            + self.passes.joints.capacity() * std::mem::size_of::<JointPass<f64>>()
+            + self.at.capacity() * std::mem::size_of::<f64>()
+            + self.external.capacity() * std::mem::size_of::<ExternalForce>()
+    }
+
     /// The passes at (q, qd, qdd, external), run only if the last run was elsewhere
     /// (inputs compared bit for bit).
     fn at(

@@ -227,6 +227,28 @@ impl<S: Real> Data<S> {
     pub fn dof(&self) -> usize {
         self.n
     }
+
+    /// Bytes this workspace holds, itself and its arrays.
+    pub fn bytes(&self) -> usize {
+        fn of<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        std::mem::size_of::<Self>()
+            + of(&self.rotation)
+            + of(&self.translation)
+            + of(&self.world_rotation)
+            + of(&self.world_translation)
+            + of(&self.frames)
+            + of(&self.state)
+            + of(&self.composite)
+            + of(&self.velocity)
+            + of(&self.acceleration)
+            + of(&self.force)
+            + of(&self.tau)
+            + of(&self.mass_matrix)
+            + of(&self.qdd)
+            + of(&self.zeros)
+    }
 }
 
 /// sin and cos of theta and d of every joint: the only trigonometry of the passes.

@@ -116,6 +116,14 @@ fn chain_terms(forms: &[Vec<(usize, f64)>]) -> Vec<ChainTerm> {
 /// joints they are 7 of 178 us and would take 80 kB per point.
 const KEEP_PASSES_MAX_DOF: usize = 12;
 
+/// The kept passes of all point blocks together stay within this size; the blocks past
+/// it recompute theirs. Every iteration writes them (trial values) and reads them twice
+/// (Jacobian, Hessian) in sweeps over all blocks, which cost less than recomputing only
+/// while they stay in the core's L2 cache (2 MB on the development machine): for the
+/// arm (5.9 kB per point, so 268 points within 1.5 MiB) keeping all of them is 10 %
+/// faster than keeping none at N = 200, and 5 to 13 % slower at N = 1000.
+const KEEP_PASSES_MAX_BYTES: usize = 3 << 19;
+
 /// Scratch space for the fast path, one per transcription.
 pub struct FastWork {
     pub ws: DerivativeWorkspace,
@@ -123,6 +131,8 @@ pub struct FastWork {
     /// so that swapping one into the workspace moves a pointer, not the passes.
     #[allow(clippy::vec_box)]
     kept: Vec<Box<PointPasses>>,
+    /// How many point blocks may keep their passes.
+    keep_limit: usize,
     w: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -154,9 +164,7 @@ impl FastWork {
         slot: usize,
         f: impl FnOnce(&mut Self) -> R,
     ) -> R {
-        self.keep_points(model, slot + 1);
-        if slot >= self.kept.len() {
-            // A model too large to keep its passes.
+        if !self.kept_for(model, slot) {
             return f(self);
         }
         self.ws.swap_point(&mut self.kept[slot]);
@@ -165,10 +173,12 @@ impl FastWork {
         r
     }
 
-    /// Makes room for the kept passes of `slots` point blocks (nothing for models
-    /// above [`KEEP_PASSES_MAX_DOF`]).
+    /// Makes room for the kept passes of the first `slots` point blocks, or of as many
+    /// as [`KEEP_PASSES_MAX_BYTES`] holds (none for models above
+    /// [`KEEP_PASSES_MAX_DOF`]).
     pub fn keep_points(&mut self, model: &motus_model::Model, slots: usize) {
-        if model.dof() > KEEP_PASSES_MAX_DOF || self.kept.len() >= slots {
+        let slots = slots.min(self.keep_limit);
+        if self.kept.len() >= slots {
             return;
         }
         if self.kept.is_empty() {
@@ -179,10 +189,27 @@ impl FastWork {
         self.kept.resize(slots, first);
     }
 
+    /// How many point blocks keep their passes so far.
+    pub fn kept_points(&self) -> usize {
+        self.kept.len()
+    }
+
+    /// Whether the point block in `slot` keeps its passes.
+    fn kept_for(&mut self, model: &motus_model::Model, slot: usize) -> bool {
+        self.keep_points(model, slot + 1);
+        slot < self.kept.len()
+    }
+
     pub fn new(model: &motus_model::Model) -> Self {
+        let keep_limit = if model.dof() > KEEP_PASSES_MAX_DOF {
+            0
+        } else {
+            (KEEP_PASSES_MAX_BYTES / PointPasses::new(model).bytes()).max(1)
+        };
         Self {
             ws: DerivativeWorkspace::new(model),
             kept: vec![],
+            keep_limit,
             w: vec![],
             q: vec![],
             qd: vec![],
@@ -328,8 +355,9 @@ impl FastPlan {
 
     /// Values of the block, as [`Self::jacobian`] gives them, by the f64 passes kept
     /// for `slot`, so that the first derivatives at the same point (a trial point the
-    /// line search accepts) reuse them. False, and nothing evaluated, for a model too
-    /// large to keep its passes: the plain inverse dynamics is cheaper there.
+    /// line search accepts) reuse them. False, and nothing evaluated, for a block that
+    /// keeps no passes (a model too large, or a block past [`KEEP_PASSES_MAX_BYTES`]):
+    /// the plain inverse dynamics is cheaper there.
     pub fn values(
         &self,
         block: &PointBlock,
@@ -339,7 +367,7 @@ impl FastPlan {
         fw: &mut FastWork,
     ) -> bool {
         let model = &block.problem.model;
-        if model.dof() > KEEP_PASSES_MAX_DOF {
+        if !fw.kept_for(model, slot) {
             return false;
         }
         fw.at_point(model, slot, |fw| self.values_here(block, x, values, fw));

@@ -1390,31 +1390,74 @@ mod tests {
     use crate::Formulation;
     use std::path::PathBuf;
 
+    /// Case 1 of the arm plus an effort term, with formulation `f` on `intervals`,
+    /// and a point near its default guess.
+    fn case1_with_effort(
+        f: Formulation,
+        intervals: usize,
+        shift: impl Fn(usize) -> f64,
+    ) -> (Transcription, Vec<f64>) {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm");
+        let case1 = std::fs::read_to_string(dir.join("case1.toml")).expect("example");
+        let effort = "[[objective]]\nterm = \"effort\"\nweight = 0.01\n\n[method]";
+        let spec: TaskSpec = toml::from_str(&case1.replacen("[method]", effort, 1)).unwrap();
+        let mut p = build_problem(&spec, "case1.toml", &dir).expect("problem");
+        p.method.formulation = f;
+        p.method.intervals = intervals;
+        let t = Transcription::new(p).expect("transcription");
+        let x = t
+            .initial_guess()
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + shift(i))
+            .collect();
+        (t, x)
+    }
+
+    /// Past the kept-passes budget the point blocks recompute their passes; with blocks
+    /// of both kinds the values, Jacobian and Hessian still match finite differences.
+    #[test]
+    fn blocks_past_the_kept_passes_budget_have_exact_derivatives() {
+        for f in [
+            Formulation::DifferentialInclusion,
+            Formulation::DirectCollocation,
+        ] {
+            let shift = |i: usize| 1e-2 * ((i as f64 * 0.618_033_988_7).fract() - 0.5);
+            let (mut t, x) = case1_with_effort(f, 400, shift);
+            let (kept, blocks) = (t.fw.kept_points(), t.structured_blocks());
+            assert!(
+                kept > 0 && kept < blocks,
+                "{f:?}: {kept} of {blocks} blocks kept"
+            );
+            // Jacobian entries reach 5e5 here (1/h^2 = 1.6e5): a step of 1e-5 keeps the
+            // rounding of the differenced Jacobian (eps 5e5 / step) near 1e-5, and the
+            // truncation in T (which enters as 1/T^2) below that; a wrong block would
+            // be off by far more.
+            let options = motus_solve::CheckOptions {
+                step: 1e-5,
+                ..Default::default()
+            };
+            let report = motus_solve::check_derivatives(&mut t, &x, &options).unwrap();
+            assert!(report.hessian.is_some(), "{f:?}: no Hessian checked");
+            assert!(
+                report.passes(1e-4),
+                "{f:?}: worst relative error {}",
+                report.max_relative_error()
+            );
+        }
+    }
+
     /// The point blocks' values by their structured plans (the f64 derivative passes)
     /// equal the blocks' own evaluation (the plain inverse dynamics) to rounding, for
     /// torque rows (differential inclusion), defect rows (direct collocation) and an
     /// effort objective.
     #[test]
     fn plan_values_equal_the_blocks_own_evaluation() {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm");
-        let case1 = std::fs::read_to_string(dir.join("case1.toml")).expect("example");
-        let effort = "[[objective]]\nterm = \"effort\"\nweight = 0.01\n\n[method]";
-        let text = case1.replacen("[method]", effort, 1);
-        let spec: TaskSpec = toml::from_str(&text).expect("task");
         for f in [
             Formulation::DifferentialInclusion,
             Formulation::DirectCollocation,
         ] {
-            let mut p = build_problem(&spec, "case1.toml", &dir).expect("problem");
-            p.method.formulation = f;
-            p.method.intervals = 10;
-            let mut t = Transcription::new(p).expect("transcription");
-            let x: Vec<f64> = t
-                .initial_guess()
-                .iter()
-                .enumerate()
-                .map(|(i, v)| v + 0.05 * (i as f64).sin())
-                .collect();
+            let (mut t, x) = case1_with_effort(f, 10, |i| 0.05 * (i as f64).sin());
             let mut compared = 0;
             for bi in 0..t.blocks.len() {
                 let blk = &t.blocks[bi];
