@@ -1262,33 +1262,37 @@ impl<'a> Ipm<'a> {
         let count = self.bounds.len();
         let affine = self.direction(sigma, c, &vec![0.0; count]);
         let centered = self.direction(sigma, c, &vec![mu_now; count]);
-        let correction: Vec<f64> = self
-            .bounds
-            .iter()
-            .zip(&affine.z)
-            .map(|(b, dz)| -b.rate(&affine.w) * dz)
-            .collect();
-        let corrected = self.direction(sigma, c, &correction);
-        // d(correction + mu_now) = d(correction) + d(mu_now) - d(0).
-        let shift = |a: &[f64], b: &[f64], d: &[f64]| -> Vec<f64> {
-            a.iter()
-                .zip(b)
-                .zip(d)
-                .map(|((a, b), d)| a + b - d)
-                .collect()
-        };
-        let corrected_centered = Direction {
-            w: shift(&corrected.w, &centered.w, &affine.w),
-            lambda: shift(&corrected.lambda, &centered.lambda, &affine.lambda),
-            z: shift(&corrected.z, &centered.z, &affine.z),
-        };
         let plain = self.best_centring(&affine, &centered, c, dual, mu_now, mu_max);
-        let second = self.best_centring(&corrected, &corrected_centered, c, dual, mu_now, mu_max);
-        let (affine, centered, best) = if corrector && second.1 < plain.1 {
-            (corrected, corrected_centered, second.0)
-        } else {
-            (affine, centered, plain.0)
-        };
+        let mut chosen = (affine, centered, plain.0);
+        if corrector {
+            let (affine, centered) = (&chosen.0, &chosen.1);
+            let correction: Vec<f64> = self
+                .bounds
+                .iter()
+                .zip(&affine.z)
+                .map(|(b, dz)| -b.rate(&affine.w) * dz)
+                .collect();
+            let corrected = self.direction(sigma, c, &correction);
+            // d(correction + mu_now) = d(correction) + d(mu_now) - d(0).
+            let shift = |a: &[f64], b: &[f64], d: &[f64]| -> Vec<f64> {
+                a.iter()
+                    .zip(b)
+                    .zip(d)
+                    .map(|((a, b), d)| a + b - d)
+                    .collect()
+            };
+            let corrected_centered = Direction {
+                w: shift(&corrected.w, &centered.w, &affine.w),
+                lambda: shift(&corrected.lambda, &centered.lambda, &affine.lambda),
+                z: shift(&corrected.z, &centered.z, &affine.z),
+            };
+            let second =
+                self.best_centring(&corrected, &corrected_centered, c, dual, mu_now, mu_max);
+            if second.1 < plain.1 {
+                chosen = (corrected, corrected_centered, second.0);
+            }
+        }
+        let (affine, centered, best) = chosen;
         // d_aff + sigma (d(mu_now) - d_aff).
         let mix = |a: &[f64], b: &[f64]| -> Vec<f64> {
             a.iter().zip(b).map(|(x, y)| x + best * (y - x)).collect()
