@@ -9,8 +9,8 @@
 //! density linearly in s within its family (same kind, same joint or row), and
 //! multiplies by the fine weight. Quantities without a time (the final time, boundary
 //! conditions, end-effector targets) keep their value where both meshes have the same
-//! number of them. This is the mesh-refinement warm start of pseudospectral and
-//! collocation solvers (e.g. GPOPS-II's), with the IPOPT warm start it feeds.
+//! number of them. The interior-point method takes the result as its warm start
+//! (IPOPT's warm_start_init_point).
 
 use std::collections::HashMap;
 
