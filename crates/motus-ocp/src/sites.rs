@@ -43,7 +43,9 @@ pub enum Family {
     ShootingBound(usize),
 }
 
-/// What a linear path bound limits.
+/// What a linear path bound limits: with a free final time a velocity or acceleration
+/// limit is two rows (`Below`, `Above`: the limit scales with a power of T), with a
+/// fixed one a single row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PathBound {
     Position,
