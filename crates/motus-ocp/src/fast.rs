@@ -306,32 +306,18 @@ impl FastPlan {
         fw.qdd.clear();
         fw.qdd
             .extend(fw.w[2 * n..3 * n].iter().map(|v| v / (t * t)));
-        let model = &block.problem.model;
-        match need {
+        let (model, loads) = (&block.problem.model, &block.problem.loads);
+        let (q, qd, qdd) = (&fw.q, &fw.qd, &fw.qdd);
+        let d = match need {
             Need::Kinematics => return t,
             Need::Torques => {
-                let tau = inverse_dynamics_by_passes(
-                    model,
-                    &mut fw.ws,
-                    &fw.q,
-                    &fw.qd,
-                    &fw.qdd,
-                    &block.problem.loads,
-                );
+                let tau = inverse_dynamics_by_passes(model, &mut fw.ws, q, qd, qdd, loads);
                 fw.tau.clear();
                 fw.tau.extend_from_slice(tau);
                 return t;
             }
-            Need::Derivatives => {}
-        }
-        let d = inverse_dynamics_derivatives(
-            model,
-            &mut fw.ws,
-            &fw.q,
-            &fw.qd,
-            &fw.qdd,
-            &block.problem.loads,
-        );
+            Need::Derivatives => inverse_dynamics_derivatives(model, &mut fw.ws, q, qd, qdd, loads),
+        };
         fw.tau.clear();
         fw.tau.extend_from_slice(&d.tau);
         fw.dtau.clear();

@@ -23,9 +23,9 @@
 //! One addition: the oracle also weighs Mehrotra's second-order corrector (one
 //! more solve with the same factor) and keeps whichever direction its model
 //! prefers. Bang-bang optima put many bounds near activity, where the corrector
-//! pays: over the 88-run arm matrix 1655 iterations became 1553 and three more
-//! runs solve; case 1 with central differences at N = 50 takes 9 to 10 instead of
-//! 12 to 13.
+//! pays: over the 88-run arm matrix three more runs solve and the 80 that solved
+//! both ways take 1575 iterations instead of 1684; case 1 with central differences
+//! at N = 50 takes 9 to 10 instead of 12 to 13.
 //!
 //! It is leaner where that buys speed on optimal-control transcriptions: the
 //! slacks are eliminated so the KKT system is quasi-definite and factored by
@@ -1262,53 +1262,45 @@ impl<'a> Ipm<'a> {
         let count = self.bounds.len();
         let affine = self.direction(sigma, c, &vec![0.0; count]);
         let centered = self.direction(sigma, c, &vec![mu_now; count]);
-        let plain = self.best_centring(&affine, &centered, c, dual, mu_now, mu_max);
-        let mut chosen = (affine, centered, plain.0);
+        let plain = self.best_centring(&affine, &affine, &centered, c, dual, mu_now, mu_max);
+        let (mut corrected, mut best) = (None, plain.0);
         if corrector {
-            let (affine, centered) = (&chosen.0, &chosen.1);
             let correction: Vec<f64> = self
                 .bounds
                 .iter()
                 .zip(&affine.z)
                 .map(|(b, dz)| -b.rate(&affine.w) * dz)
                 .collect();
-            let corrected = self.direction(sigma, c, &correction);
-            // d(correction + mu_now) = d(correction) + d(mu_now) - d(0).
-            let shift = |a: &[f64], b: &[f64], d: &[f64]| -> Vec<f64> {
-                a.iter()
-                    .zip(b)
-                    .zip(d)
-                    .map(|((a, b), d)| a + b - d)
-                    .collect()
-            };
-            let corrected_centered = Direction {
-                w: shift(&corrected.w, &centered.w, &affine.w),
-                lambda: shift(&corrected.lambda, &centered.lambda, &affine.lambda),
-                z: shift(&corrected.z, &centered.z, &affine.z),
-            };
-            let second =
-                self.best_centring(&corrected, &corrected_centered, c, dual, mu_now, mu_max);
+            // d(correction + sigma mu_now) = d(correction) + sigma (d(mu_now) - d(0)).
+            let d = self.direction(sigma, c, &correction);
+            let second = self.best_centring(&d, &affine, &centered, c, dual, mu_now, mu_max);
             if second.1 < plain.1 {
-                chosen = (corrected, corrected_centered, second.0);
+                (corrected, best) = (Some(d), second.0);
             }
         }
-        let (affine, centered, best) = chosen;
-        // d_aff + sigma (d(mu_now) - d_aff).
-        let mix = |a: &[f64], b: &[f64]| -> Vec<f64> {
-            a.iter().zip(b).map(|(x, y)| x + best * (y - x)).collect()
+        let base = corrected.as_ref().unwrap_or(&affine);
+        // base + sigma (d(mu_now) - d(0)).
+        let mix = |b: &[f64], a: &[f64], m: &[f64]| -> Vec<f64> {
+            b.iter()
+                .zip(a)
+                .zip(m)
+                .map(|((b, a), m)| b + best * (m - a))
+                .collect()
         };
         let d = Direction {
-            w: mix(&affine.w, &centered.w),
-            lambda: mix(&affine.lambda, &centered.lambda),
-            z: mix(&affine.z, &centered.z),
+            w: mix(&base.w, &affine.w, &centered.w),
+            lambda: mix(&base.lambda, &affine.lambda, &centered.lambda),
+            z: mix(&base.z, &affine.z, &centered.z),
         };
         (d, best)
     }
 
-    /// The centring sigma of `affine + sigma (centered - affine)` with the smallest
+    /// The centring sigma of `base + sigma (centered - affine)` with the smallest
     /// linearized KKT error after its fraction-to-the-boundary step, and that error.
+    #[allow(clippy::too_many_arguments)]
     fn best_centring(
         &self,
+        base: &Direction,
         affine: &Direction,
         centered: &Direction,
         c: &[f64],
@@ -1317,22 +1309,22 @@ impl<'a> Ipm<'a> {
         mu_max: f64,
     ) -> (f64, f64) {
         let count = self.bounds.len();
-        // Per bound: slack, its rates along d_aff and d_cen, z and its rates; and the
+        // Per bound: slack, its rates along the base and d_cen, z and its rates; and the
         // rates relative to the slack and to z, (-rate / slack) = p + s q, so that
         // the fraction to the boundary needs no division per trial sigma.
         let mut table: Vec<[f64; 6]> = Vec::with_capacity(count);
         let mut relative: Vec<[f64; 4]> = Vec::with_capacity(count);
         for (k, b) in self.bounds.iter().enumerate() {
             let slack = b.slack(&self.w);
-            let rate_aff = b.rate(&affine.w);
-            let rate_cen = b.rate(&centered.w) - rate_aff;
+            let rate_base = b.rate(&base.w);
+            let rate_cen = b.rate(&centered.w) - b.rate(&affine.w);
             let z_cen = centered.z[k] - affine.z[k];
             let (inv_slack, inv_z) = (1.0 / slack, 1.0 / self.z[k]);
-            table.push([slack, rate_aff, rate_cen, self.z[k], affine.z[k], z_cen]);
+            table.push([slack, rate_base, rate_cen, self.z[k], base.z[k], z_cen]);
             relative.push([
-                -rate_aff * inv_slack,
+                -rate_base * inv_slack,
                 -rate_cen * inv_slack,
-                -affine.z[k] * inv_z,
+                -base.z[k] * inv_z,
                 -z_cen * inv_z,
             ]);
         }
