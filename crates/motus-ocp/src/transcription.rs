@@ -831,7 +831,17 @@ impl Transcription {
         if !same_scheme || !fits {
             return None;
         }
-        let vars = |v: &[f64]| transfer(&from.var_sites, v, &self.var_sites);
+        // A fixed variable's bound multiplier is the reaction of the boundary
+        // condition that fixes it, not a bound density: interpolated, it would put a
+        // spurious multiplier on the fine mesh's free bounds near that end.
+        let (free_sites, free): (Vec<Site>, Vec<usize>) = (0..from.n_vars)
+            .filter(|&j| from.x_lower[j] != from.x_upper[j])
+            .map(|j| (from.var_sites[j], j))
+            .unzip();
+        let vars = |v: &[f64]| {
+            let values: Vec<f64> = free.iter().map(|&j| v[j]).collect();
+            transfer(&free_sites, &values, &self.var_sites)
+        };
         Some(WarmStart {
             constraint_multipliers: transfer(
                 &from.row_sites,

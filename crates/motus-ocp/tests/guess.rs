@@ -259,6 +259,16 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
 
 /// Every variable and row has a site, and moving multipliers onto the same mesh keeps
 /// every one of them: each family's sites are told apart by their times (or order).
+/// Whether each variable is free (its bounds differ).
+fn free_variables(nlp: &Transcription) -> Vec<bool> {
+    use motus_solve::Nlp;
+    let (n, m) = (nlp.variables(), nlp.constraint_count());
+    let (mut xl, mut xu) = (vec![0.0; n], vec![0.0; n]);
+    let (mut gl, mut gu) = (vec![0.0; m], vec![0.0; m]);
+    nlp.bounds(&mut xl, &mut xu, &mut gl, &mut gu);
+    xl.iter().zip(&xu).map(|(l, u)| l != u).collect()
+}
+
 #[test]
 fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
     let mut tasks: Vec<Problem> = Vec::new();
@@ -297,6 +307,7 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
             bound_multipliers_upper: pattern(n, 2.1).iter().map(|v| v.abs()).collect(),
         };
         let moved = b.multipliers_from(&a, &solution).expect("same scheme");
+        let free = free_variables(&a);
         for (name, got, want) in [
             (
                 "rows",
@@ -315,10 +326,47 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
             ),
         ] {
             for (i, (g, w)) in got.iter().zip(want.iter()).enumerate() {
+                // A fixed variable's multiplier is a boundary reaction, not moved.
+                if name != "rows" && !free[i] {
+                    continue;
+                }
                 assert!(
                     (g - w).abs() <= 1e-14 * w.abs().max(1.0),
                     "{label} {name} {i}: {g} vs {w}"
                 );
+            }
+        }
+    }
+    // The reactions of the fixed end states do not leak into the free nodes' bound
+    // multipliers of a finer mesh (as densities they would be spread over the first
+    // and last coarse intervals).
+    for (f, d) in [
+        (
+            Formulation::DifferentialInclusion,
+            DiscretizationKind::CentralDifference,
+        ),
+        (Formulation::DirectCollocation, DiscretizationKind::Hermite),
+    ] {
+        let a = Transcription::new(problem("2", f, d, Some(12))).unwrap();
+        let b = Transcription::new(problem("2", f, d, Some(24))).unwrap();
+        let reaction = |free: &[bool]| -> Vec<f64> {
+            free.iter().map(|&v| if v { 0.0 } else { 1e3 }).collect()
+        };
+        let free_a = free_variables(&a);
+        assert!(
+            free_a.iter().any(|v| !v),
+            "{f:?} {d:?} fixes the end states"
+        );
+        let solution = motus_solve::WarmStart {
+            constraint_multipliers: vec![0.0; a.constraint_count()],
+            bound_multipliers_lower: reaction(&free_a),
+            bound_multipliers_upper: reaction(&free_a),
+        };
+        let moved = b.multipliers_from(&a, &solution).expect("same scheme");
+        for (i, &free) in free_variables(&b).iter().enumerate() {
+            if free {
+                assert_eq!(moved.bound_multipliers_lower[i], 0.0, "{f:?} {d:?} {i}");
+                assert_eq!(moved.bound_multipliers_upper[i], 0.0, "{f:?} {d:?} {i}");
             }
         }
     }
