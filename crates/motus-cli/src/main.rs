@@ -12,7 +12,8 @@ use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
 use motus_ocp::guess::GuessError;
 use motus_ocp::task::{
-    Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem, SolverChoice,
+    Continuation, Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem,
+    SolverChoice,
 };
 use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
@@ -177,7 +178,8 @@ struct MethodArgs {
     solver: Option<String>,
     #[arg(long)]
     tolerance: Option<f64>,
-    /// Coarser interval counts solved first, e.g. `10,20` (`none`: no continuation).
+    /// Coarser interval counts solved first, e.g. `10,20`; `auto` (the default: one coarse
+    /// stage for central differences from N = 200 on) or `none`.
     #[arg(long)]
     continuation: Option<String>,
 }
@@ -395,13 +397,15 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
         Some(list) => {
             p.method.continuation =
                 parse_continuation(list).with_context(|| task.display().to_string())?;
-            motus_ocp::task::check_continuation(&p.method.continuation, p.method.intervals)
+            motus_ocp::task::check_continuation(p.method.continuation.meshes(), p.method.intervals)
                 .map_err(|e| anyhow!("{}: --continuation {list}: {e}", task.display()))?;
         }
         // A finer file list than --intervals keeps only the stages that are coarser.
         None if m.intervals.is_some() => {
             let n = p.method.intervals;
-            p.method.continuation.retain(|&k| k < n);
+            if let Continuation::Meshes(stages) = &mut p.method.continuation {
+                stages.retain(|&k| k < n);
+            }
         }
         None => {}
     }
@@ -428,21 +432,22 @@ fn load_problem(task: &Path, m: &MethodArgs) -> Result<Problem> {
     Ok(p)
 }
 
-/// `10,20` -> [10, 20]; `none` -> [].
-fn parse_continuation(list: &str) -> Result<Vec<usize>> {
-    if list.trim() == "none" {
-        return Ok(Vec::new());
+/// `10,20` -> [10, 20]; `none` -> []; `auto`.
+fn parse_continuation(list: &str) -> Result<Continuation> {
+    if let Ok(word) = Continuation::from_word(list.trim()) {
+        return Ok(word);
     }
     list.split(',')
         .map(|v| {
             v.trim().parse::<usize>().map_err(|_| {
                 anyhow!(
-                    "--continuation {list}: `{}` is not a number of intervals (give e.g. 10,20 or none)",
+                    "--continuation {list}: `{}` is not a number of intervals (give e.g. 10,20, auto or none)",
                     v.trim()
                 )
             })
         })
-        .collect()
+        .collect::<Result<Vec<usize>>>()
+        .map(Continuation::Meshes)
 }
 
 fn solver_options(p: &Problem, stop: Option<Arc<AtomicBool>>) -> SolverOptions {
@@ -486,13 +491,19 @@ fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> 
         let each: Vec<String> = o
             .stages
             .iter()
-            .map(|s| {
+            .enumerate()
+            .map(|(i, s)| {
                 let without = if s.obstacles {
                     ""
                 } else {
                     " without obstacles"
                 };
-                format!("N = {}{without}: {}", s.intervals, s.iterations)
+                let cold = if i > 0 && !s.from_previous {
+                    " from the guess"
+                } else {
+                    ""
+                };
+                format!("N = {}{without}{cold}: {}", s.intervals, s.iterations)
             })
             .collect();
         format!(" ({})", each.join(", "))
@@ -528,6 +539,7 @@ fn result_file(task: &Path, model: &Model, nlp: &Transcription, o: &Outcome) -> 
             .map(|s| StageResult {
                 intervals: s.intervals,
                 obstacles: s.obstacles,
+                from_previous: s.from_previous,
                 status: s.status.as_str().to_string(),
                 iterations: s.iterations,
                 solve_seconds: s.solve_seconds,

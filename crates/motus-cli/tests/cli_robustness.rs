@@ -536,7 +536,14 @@ fn compare_leaves_out_the_pairs_that_cannot_express_the_task_and_says_so() {
 #[test]
 fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_it() {
     let dir = tempfile::tempdir().unwrap();
-    let flags = ["--formulation", "dc", "--intervals", "200"];
+    let flags = [
+        "--formulation",
+        "dc",
+        "--intervals",
+        "200",
+        "--continuation",
+        "none",
+    ];
     let o = solve(
         "examples/arm/case2.toml",
         &dir.path().join("direct"),
@@ -546,7 +553,7 @@ fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_i
     assert_eq!(o.status.code(), Some(1), "{e}");
     let hint = "--continuation 25,50,100";
     assert!(e.contains(hint), "{e}");
-    let mut staged = flags.to_vec();
+    let mut staged = flags[..4].to_vec();
     staged.extend(hint.split(' '));
     let o = solve(
         "examples/arm/case2.toml",
@@ -554,6 +561,39 @@ fn a_fine_mesh_that_fails_from_the_guess_suggests_the_continuation_that_solves_i
         &staged,
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // The default continuation ("auto") solves it too: the cold fine solve fails, and
+    // the fine mesh is solved again from the N = 50 optimum; result.json says so.
+    let out = dir.path().join("auto");
+    let o = solve("examples/arm/case2.toml", &out, &flags[..4]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("result.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let stages: Vec<(u64, bool, &str)> = (r["stages"].as_array().unwrap().iter())
+        .map(|s| {
+            (
+                s["intervals"].as_u64().unwrap(),
+                s["from_previous"].as_bool().unwrap(),
+                s["status"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        stages,
+        [
+            (50, false, "solved"),
+            (200, false, "locally_infeasible"),
+            (200, true, "solved")
+        ],
+        "{text}"
+    );
+    assert!(
+        r["message"]
+            .as_str()
+            .unwrap()
+            .contains("N = 200 from the guess: "),
+        "{}",
+        r["message"]
+    );
 }
 
 /// Solves the arm's case 1 at N = 20 with extra flags; (T, iterations).

@@ -177,7 +177,7 @@ fn staged(c: &mut Criterion) {
             )
         });
         let mut from50 = p.clone();
-        from50.method.continuation = vec![50];
+        from50.method.continuation = motus_ocp::task::Continuation::Meshes(vec![50]);
         g.bench_function(
             BenchmarkId::new(format!("from50/case1_{name}"), 1000),
             |b| {

@@ -25,8 +25,12 @@ pub enum Family {
     StateRate(usize),
     /// A torque variable of joint j.
     Tau(usize),
-    /// Row r of a point block (torque limits, defects, end-effector path bounds).
-    PointRow(usize),
+    /// Differential inclusion: the torque limit of joint j at an evaluation point.
+    TorqueLimit(usize),
+    /// Direct collocation: the equation of motion of joint j at an evaluation point.
+    Defect(usize),
+    /// End-effector path bound r (`constraints.point_bounds`) at an evaluation point.
+    PointBound(usize),
     /// Collision pair c at an evaluation point.
     Collision(usize),
     /// Final end-effector target row r.
@@ -41,6 +45,25 @@ pub enum Family {
     ShootingFinal(usize),
     /// State variable elimination: the position bound of bounded joint r.
     ShootingBound(usize),
+}
+
+impl Family {
+    /// Whether a bound of this family limits the state along the path (a joint,
+    /// velocity, end-effector or collision bound at a point), as opposed to the
+    /// controls (torques), the time or the boundary conditions. A state constraint's
+    /// multiplier may concentrate at the junctions of its arcs, where no density
+    /// describes it.
+    pub fn is_state_constraint(self) -> bool {
+        matches!(
+            self,
+            Family::State(_)
+                | Family::StateRate(_)
+                | Family::PointBound(_)
+                | Family::PathBound(..)
+                | Family::Collision(_)
+                | Family::ShootingBound(_)
+        )
+    }
 }
 
 /// What a linear path bound limits: with a free final time a velocity or acceleration
@@ -175,7 +198,7 @@ mod tests {
             let mut v: Vec<Site> = (0..=n)
                 .map(|i| {
                     let w = if i == 0 || i == n { 0.5 * h } else { h };
-                    Site::path(Family::PointRow(0), i as f64 * h, w)
+                    Site::path(Family::TorqueLimit(0), i as f64 * h, w)
                 })
                 .collect();
             v.push(Site::fixed(Family::Boundary(0)));

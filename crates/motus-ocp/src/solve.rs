@@ -17,7 +17,8 @@
 //! leaves them out: its optimum is a far better start than a guess through an obstacle.
 
 use crate::collision::CollisionCheck;
-use crate::task::{Formulation, Problem};
+use crate::discretization::DiscretizationKind;
+use crate::task::{Continuation, Formulation, Problem};
 use crate::transcription::{Transcription, TranscriptionError};
 use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
 use motus_model::Data;
@@ -58,6 +59,8 @@ pub struct Stage {
     pub intervals: usize,
     /// Whether the stage had the task's obstacles (see `method.obstacle_continuation`).
     pub obstacles: bool,
+    /// Whether it started from the previous stage's solution (else from the guess).
+    pub from_previous: bool,
     pub status: SolveStatus,
     pub iterations: usize,
     pub solve_seconds: f64,
@@ -82,8 +85,53 @@ impl Outcome {
     }
 }
 
+/// `Continuation::Auto` applies from this many final intervals on.
+const AUTO_MIN_INTERVALS: usize = 200;
+/// Its coarse mesh is the final one divided by this, but at least [`AUTO_COARSE_MIN`].
+const AUTO_REFINEMENT: usize = 20;
+const AUTO_COARSE_MIN: usize = 50;
+
+/// The coarse mesh `Continuation::Auto` solves first, if any: for direct collocation
+/// and differential inclusion with central differences on at least
+/// `AUTO_MIN_INTERVALS` intervals, without a start trajectory or obstacles (which have
+/// their own first stage), max(N / 20, 50). Measured on the arm's cases 1, 3 and 3r
+/// (DI and DC, N = 200, 400, 1000), the fine stage from that solution takes 2 to 9
+/// iterations where a cold solve takes 7 to 16, and iterations x intervals summed over
+/// both stages are below the cold solve's in every run. A coarser mesh of N / 10 saves
+/// fine iterations (case 1 DI-CD at N = 1000: 12 + 5 against 10 + 9), but its solve is
+/// wasted where a state constraint turns out active, and case 2 takes 97 to 141
+/// iterations at N = 100 against 28 and 29 at 50. With Hermite, B-splines and
+/// Chebyshev the fine stage often took longer than a cold solve (case 1 DC-Hermite at
+/// N = 1000: 98 iterations in all against 51), so they are solved cold.
+pub fn auto_coarse_mesh(problem: &Problem, has_start: bool) -> Option<usize> {
+    let m = &problem.method;
+    let eligible = m.continuation == Continuation::Auto
+        && m.discretization == DiscretizationKind::CentralDifference
+        && m.formulation != Formulation::StateElimination
+        && m.intervals >= AUTO_MIN_INTERVALS
+        && !has_start
+        && !has_obstacles(problem);
+    eligible.then(|| (m.intervals / AUTO_REFINEMENT).max(AUTO_COARSE_MIN))
+}
+
+fn has_obstacles(problem: &Problem) -> bool {
+    problem
+        .collisions
+        .iter()
+        .any(|c| matches!(c, CollisionCheck::LinkObstacle { .. }))
+}
+
 /// Solves a task as its method says: from `start` (a previous trajectory) or the
 /// default guess, through the continuation stages, if any, to `method.intervals`.
+///
+/// With `Continuation::Auto` and a coarse mesh from [`auto_coarse_mesh`], the fine
+/// stage starts from the coarse solution and its multipliers when that converged with
+/// no state path constraint active ([`Transcription::state_constraint_active`]), and
+/// from the default guess otherwise: the multiplier of a state constraint can
+/// concentrate at the junctions of its arcs, which move on a finer mesh (case 2 at
+/// N = 1000, with |q2| <= 2 active: 111 fine-stage iterations from the coarse solution,
+/// 34 cold). If that fine solve does not succeed (and was not stopped), the other start
+/// is tried; every attempt is a [`Stage`].
 pub fn solve_task(
     problem: Problem,
     solver: &dyn NlpSolver,
@@ -91,77 +139,159 @@ pub fn solve_task(
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
-    let mut meshes: Vec<(usize, bool)> = problem
-        .method
-        .continuation
+    let auto = auto_coarse_mesh(&problem, start.is_some());
+    let coarse = auto.map_or_else(
+        || problem.method.continuation.meshes().to_vec(),
+        |c| vec![c],
+    );
+    let mut meshes: Vec<(usize, bool)> = coarse
         .iter()
         .chain([&problem.method.intervals])
         .map(|&m| (m, true))
         .collect();
-    let has_obstacles = problem
-        .collisions
-        .iter()
-        .any(|c| matches!(c, CollisionCheck::LinkObstacle { .. }));
-    if has_obstacles && problem.method.obstacle_continuation && start.is_none() {
+    if has_obstacles(&problem) && problem.method.obstacle_continuation && start.is_none() {
         meshes.insert(0, (meshes[0].0, false));
     }
-    let started = std::time::Instant::now();
-    let mut stages = Vec::new();
+    let mut stager = Stager {
+        problem: &problem,
+        solver,
+        options,
+        observer,
+        started: std::time::Instant::now(),
+        stages: Vec::new(),
+        first_fallback: None,
+        several: meshes.len() > 1,
+    };
     let mut previous: Option<Samples> = start.cloned();
-    // The previous converged stage's transcription and multipliers, with its obstacles
-    // (the obstacle stage starts without: an obstacle-free path crosses the obstacles,
-    // where multipliers from nothing would pin the clearances near zero).
-    let mut solved: Option<(Transcription, WarmStart, bool)> = None;
+    // The previous converged stage: its transcription and multipliers, whether it had
+    // the obstacles (the obstacle stage starts without multipliers: an obstacle-free
+    // path crosses the obstacles, where multipliers from nothing would pin the
+    // clearances near zero), and whether a state path constraint is active there.
+    let mut solved: Option<(Transcription, WarmStart, bool, bool)> = None;
     let last = meshes.len() - 1;
-    let mut first_fallback = None;
     for (k, &(intervals, obstacles)) in meshes.iter().enumerate() {
-        let p = stage_problem(&problem, intervals, obstacles, previous.is_some());
+        let warm = solved
+            .as_ref()
+            .filter(|s| s.2 == obstacles)
+            .map(|s| (&s.0, &s.1));
+        if k == last && auto.is_some() {
+            let coarse_state_active = solved.as_ref().is_none_or(|s| s.3);
+            let starts: &[bool] = match (warm.is_some(), coarse_state_active) {
+                (true, false) => &[true, false],
+                (true, true) => &[false, true],
+                (false, _) => &[false],
+            };
+            for (i, &from_coarse) in starts.iter().enumerate() {
+                let (outcome, nlp) = if from_coarse {
+                    stager.run(intervals, obstacles, previous.as_ref(), warm)?
+                } else {
+                    stager.run(intervals, obstacles, None, None)?
+                };
+                if succeeded(outcome.solution.status)
+                    || stopped(outcome.solution.status)
+                    || i + 1 == starts.len()
+                {
+                    return Ok(stager.finish(outcome, nlp));
+                }
+            }
+        }
+        let (outcome, mut nlp) = stager.run(intervals, obstacles, previous.as_ref(), warm)?;
+        let usable = outcome.trajectory.q.iter().flatten().all(|v| v.is_finite())
+            && outcome.trajectory.time.len() >= 2;
+        if k == last || stopped(outcome.solution.status) || (!usable && auto.is_none()) {
+            return Ok(stager.finish(outcome, nlp));
+        }
+        if !usable {
+            (previous, solved) = (None, None);
+            continue;
+        }
+        solved = if succeeded(outcome.solution.status) {
+            let active = nlp
+                .state_constraint_active(&outcome.solution.x)
+                .unwrap_or(true);
+            let multipliers = WarmStart::from_solution(&outcome.solution);
+            previous = Some(handover(&nlp, &outcome.solution.x, outcome.trajectory));
+            Some((nlp, multipliers, obstacles, active))
+        } else {
+            previous = Some(handover(&nlp, &outcome.solution.x, outcome.trajectory));
+            None
+        };
+    }
+    unreachable!("the last mesh returns")
+}
+
+fn succeeded(status: SolveStatus) -> bool {
+    matches!(
+        status,
+        SolveStatus::Solved | SolveStatus::SolvedToAcceptableLevel
+    )
+}
+
+fn stopped(status: SolveStatus) -> bool {
+    matches!(status, SolveStatus::UserStop | SolveStatus::MaxTime)
+}
+
+/// Runs the stages of one [`solve_task`] and keeps their record.
+struct Stager<'a, 'o> {
+    problem: &'a Problem,
+    solver: &'a dyn NlpSolver,
+    options: &'a SolverOptions,
+    observer: &'o mut dyn FnMut(&IterationInfo),
+    started: std::time::Instant,
+    stages: Vec<Stage>,
+    /// Why the first stage's default guess is not the IK one, if so.
+    first_fallback: Option<crate::guess::GuessError>,
+    /// Whether the task has more than one stage (then `stages` is reported).
+    several: bool,
+}
+
+impl Stager<'_, '_> {
+    /// One stage on `intervals`, from `previous`'s trajectory (else the default
+    /// guess) and, with `warm`, from its solution's multipliers.
+    fn run(
+        &mut self,
+        intervals: usize,
+        obstacles: bool,
+        previous: Option<&Samples>,
+        warm: Option<(&Transcription, &WarmStart)>,
+    ) -> Result<(Outcome, Transcription), TranscriptionError> {
+        let p = stage_problem(self.problem, intervals, obstacles, previous.is_some());
         let mut nlp = Transcription::new(p)?;
-        if let Some(prev) = &previous {
+        if let Some(prev) = previous {
             let x = crate::guess::warm_start(&nlp, prev)?;
             nlp.set_initial_point(&x);
         }
-        let mut opts = options.clone();
-        if let Some((from, multipliers, _)) = solved.as_ref().filter(|s| s.2 == obstacles) {
+        let mut opts = self.options.clone();
+        if let Some((from, multipliers)) = warm {
             opts.warm_start = nlp.multipliers_from(from, multipliers);
         }
-        if let Some(limit) = options.max_seconds {
+        if let Some(limit) = self.options.max_seconds {
             // One budget for all stages.
-            opts.max_seconds = Some((limit - started.elapsed().as_secs_f64()).max(1e-3));
+            opts.max_seconds = Some((limit - self.started.elapsed().as_secs_f64()).max(1e-3));
         }
-        let (outcome, nlp) = solve_transcription(nlp, solver, &opts, observer);
-        if k == 0 {
-            first_fallback = outcome.guess_fallback.clone();
+        let (outcome, nlp) = solve_transcription(nlp, self.solver, &opts, self.observer);
+        if self.stages.is_empty() {
+            self.first_fallback = outcome.guess_fallback.clone();
         }
-        stages.push(Stage {
+        self.stages.push(Stage {
             intervals,
             obstacles,
+            from_previous: previous.is_some() && !self.stages.is_empty(),
             status: outcome.solution.status,
             iterations: outcome.solution.iterations,
             solve_seconds: outcome.solution.solve_seconds,
         });
-        let stopped = matches!(
-            outcome.solution.status,
-            SolveStatus::UserStop | SolveStatus::MaxTime
-        );
-        let usable = outcome.trajectory.q.iter().flatten().all(|v| v.is_finite())
-            && outcome.trajectory.time.len() >= 2;
-        if k == last || stopped || !usable {
-            let mut outcome = outcome;
-            outcome.guess_fallback = first_fallback;
-            if meshes.len() > 1 {
-                outcome.stages = stages;
-            }
-            return Ok((outcome, nlp));
-        }
-        let converged = matches!(
-            outcome.solution.status,
-            SolveStatus::Solved | SolveStatus::SolvedToAcceptableLevel
-        );
-        previous = Some(handover(&nlp, &outcome.solution.x, outcome.trajectory));
-        solved = converged.then(|| (nlp, WarmStart::from_solution(&outcome.solution), obstacles));
+        Ok((outcome, nlp))
     }
-    unreachable!("the last mesh returns")
+
+    /// The task's outcome: the last stage's, with the record of all.
+    fn finish(self, mut outcome: Outcome, nlp: Transcription) -> (Outcome, Transcription) {
+        outcome.guess_fallback = self.first_fallback;
+        if self.several {
+            outcome.stages = self.stages;
+        }
+        (outcome, nlp)
+    }
 }
 
 /// The trajectory the next stage starts from: the stage's own, with q and qd on the
@@ -187,7 +317,7 @@ fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
 /// no further stages, and no IK guess when a warm start replaces it anyway.
 fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool, warm: bool) -> Problem {
     let mut p = problem.clone();
-    p.method.continuation.clear();
+    p.method.continuation = Continuation::Meshes(Vec::new());
     if !obstacles {
         p.collisions
             .retain(|c| !matches!(c, CollisionCheck::LinkObstacle { .. }));

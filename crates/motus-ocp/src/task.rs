@@ -322,13 +322,85 @@ pub struct MethodSpec {
     /// The default initial guess (see `crate::guess`).
     #[serde(default)]
     pub guess: GuessChoice,
-    /// Coarser interval counts solved first, each stage warm-starting the next.
+    /// Coarser meshes solved first (see [`Continuation`]).
     #[serde(default)]
-    pub continuation: Vec<usize>,
+    pub continuation: Continuation,
     /// With obstacles, solve first without them (on the first mesh) and warm-start the
     /// solve with them from that motion.
     #[serde(default = "default_true")]
     pub obstacle_continuation: bool,
+}
+
+/// Coarse-to-fine continuation: which coarser meshes are solved first, each stage
+/// starting the next (see [`crate::solve::solve_task`]).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Continuation {
+    /// One coarse stage where it pays (central differences on a fine mesh, see
+    /// [`crate::solve::auto_coarse_mesh`]), and a cold fine solve where the coarse
+    /// solution says its multipliers would mislead; `"auto"` in a task file.
+    #[default]
+    Auto,
+    /// These interval counts first, in increasing order; none for `[]` or `"none"`.
+    Meshes(Vec<usize>),
+}
+
+impl Continuation {
+    /// The explicit stages (none for `Auto`, whose stage depends on the mesh).
+    pub fn meshes(&self) -> &[usize] {
+        match self {
+            Continuation::Auto => &[],
+            Continuation::Meshes(m) => m,
+        }
+    }
+}
+
+/// Written as `"auto"`, `"none"` or a list of interval counts.
+impl<'de> Deserialize<'de> for Continuation {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Written;
+        impl<'de> serde::de::Visitor<'de> for Written {
+            type Value = Continuation;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"auto\", \"none\" or a list of interval counts")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Continuation, E> {
+                Continuation::from_word(v).map_err(E::custom)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Continuation, A::Error> {
+                let mut stages = Vec::new();
+                while let Some(k) = seq.next_element::<usize>()? {
+                    stages.push(k);
+                }
+                Ok(Continuation::Meshes(stages))
+            }
+        }
+        d.deserialize_any(Written)
+    }
+}
+
+impl serde::Serialize for Continuation {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Continuation::Auto => s.serialize_str("auto"),
+            Continuation::Meshes(m) => m.serialize(s),
+        }
+    }
+}
+
+impl Continuation {
+    /// `"auto"` or `"none"`.
+    pub fn from_word(word: &str) -> Result<Self, String> {
+        match word {
+            "auto" => Ok(Continuation::Auto),
+            "none" => Ok(Continuation::Meshes(Vec::new())),
+            other => Err(format!(
+                "`{other}` is not \"auto\", \"none\" or a list of interval counts"
+            )),
+        }
+    }
 }
 
 /// How the default initial guess is built.
@@ -382,7 +454,7 @@ impl Default for MethodSpec {
             max_iterations: default_max_iterations(),
             time_limit: None,
             guess: GuessChoice::Auto,
-            continuation: Vec::new(),
+            continuation: Continuation::Auto,
             obstacle_continuation: true,
         }
     }
@@ -976,7 +1048,7 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
             ));
         }
     }
-    check_continuation(&m.continuation, m.intervals)
+    check_continuation(m.continuation.meshes(), m.intervals)
         .map_err(|e| ck.err("method.continuation", e))?;
     if m.guess == GuessChoice::Ik && (final_points.is_empty() || spec.final_.q.is_some()) {
         return Err(ck.err(

@@ -115,6 +115,11 @@ pub struct Layout {
     pub tau_count: usize,
 }
 
+/// Relative distance from a bound within which [`Transcription::state_constraint_active`]
+/// counts it active: well above the solver's bound relaxation and constraint tolerance
+/// (1e-8), well below the margins of bounds a solution does not touch.
+const ACTIVE_TOLERANCE: f64 = 1e-6;
+
 /// The transcribed problem, an [`Nlp`].
 pub struct Transcription {
     pub problem: Arc<Problem>,
@@ -446,17 +451,22 @@ impl Transcription {
                         .collect()
                 };
                 let mut rows = Vec::new();
-                let mut bounds: Vec<(f64, f64)> = Vec::new();
+                let mut bounds: Vec<(f64, f64, Family)> = Vec::new();
                 if torques {
-                    bounds.extend(&p.torque_bounds);
+                    bounds.extend(
+                        (p.torque_bounds.iter().enumerate())
+                            .map(|(j, &(lo, hi))| (lo, hi, Family::TorqueLimit(j))),
+                    );
                 }
                 if defects.is_some() {
-                    bounds.extend(std::iter::repeat_n((0.0, 0.0), n));
+                    bounds.extend((0..n).map(|j| (0.0, 0.0, Family::Defect(j))));
                 }
-                bounds.extend(p.point_bounds.iter().map(|pb| (pb.lower, pb.upper)));
-                for (r, (lo, hi)) in bounds.into_iter().enumerate() {
-                    let site = Site::path(Family::PointRow(r), pf.s, d.weights[k]);
-                    rows.push(b.row(lo, hi, site));
+                bounds.extend(
+                    (p.point_bounds.iter().enumerate())
+                        .map(|(r, pb)| (pb.lower, pb.upper, Family::PointBound(r))),
+                );
+                for (lo, hi, family) in bounds {
+                    rows.push(b.row(lo, hi, Site::path(family, pf.s, d.weights[k])));
                 }
                 let block = PointBlock {
                     problem: Arc::clone(&problem),
@@ -851,6 +861,35 @@ impl Transcription {
             bound_multipliers_lower: vars(&multipliers.bound_multipliers_lower),
             bound_multipliers_upper: vars(&multipliers.bound_multipliers_upper),
         })
+    }
+
+    /// Whether a state path constraint ([`Family::is_state_constraint`]) is active at
+    /// `x`: a free variable or an inequality row within `ACTIVE_TOLERANCE` (relative)
+    /// of one of its bounds.
+    pub fn state_constraint_active(&mut self, x: &[f64]) -> Result<bool, EvalError> {
+        let near = |v: f64, bound: f64| {
+            bound.is_finite() && (v - bound).abs() <= ACTIVE_TOLERANCE * bound.abs().max(1.0)
+        };
+        let active = |v: f64, lo: f64, hi: f64, site: &Site| {
+            lo != hi && site.family.is_state_constraint() && (near(v, lo) || near(v, hi))
+        };
+        let vars = (x
+            .iter()
+            .zip(&self.x_lower)
+            .zip(&self.x_upper)
+            .zip(&self.var_sites))
+        .any(|(((&v, &lo), &hi), site)| active(v, lo, hi, site));
+        if vars {
+            return Ok(true);
+        }
+        let mut g = vec![0.0; self.n_cons];
+        self.constraints(x, &mut g)?;
+        Ok((g
+            .iter()
+            .zip(&self.g_lower)
+            .zip(&self.g_upper)
+            .zip(&self.row_sites))
+        .any(|(((&v, &lo), &hi), site)| active(v, lo, hi, site)))
     }
 
     pub fn variables(&self) -> usize {

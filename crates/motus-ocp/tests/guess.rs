@@ -6,7 +6,7 @@ mod common;
 
 use common::{example, problem, reference_json};
 use motus_ocp::guess::{ik_posture, target_miss, warm_start, GuessError};
-use motus_ocp::task::GuessChoice;
+use motus_ocp::task::{Continuation, GuessChoice};
 use motus_ocp::{load_task, solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
 use motus_ocp::{Problem, Transcription};
 use motus_solve::{AutoSolver, PounceSolver, SolverOptions};
@@ -215,7 +215,7 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
         DiscretizationKind::CentralDifference,
         Some(200),
     );
-    p.method.continuation = vec![25, 50, 100];
+    p.method.continuation = Continuation::Meshes(vec![25, 50, 100]);
     let o = solve_from(p, None);
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
     assert_eq!(
@@ -245,7 +245,7 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
         DiscretizationKind::CentralDifference,
         Some(10),
     );
-    single.method.continuation = vec![5];
+    single.method.continuation = Continuation::Meshes(vec![5]);
     let (s, _) = solve_problem(
         single,
         &AutoSolver,
@@ -402,16 +402,24 @@ fn continuation_carries_the_multipliers_to_the_fine_mesh() {
         Formulation::DifferentialInclusion,
         Formulation::DirectCollocation,
     ] {
-        let fine = || problem("1", f, DiscretizationKind::CentralDifference, Some(400));
+        let fine = || {
+            let mut p = problem("1", f, DiscretizationKind::CentralDifference, Some(400));
+            p.method.continuation = Continuation::Meshes(Vec::new());
+            p
+        };
         let cold = solve_from(fine(), None);
         let coarse = solve_from(
             problem("1", f, DiscretizationKind::CentralDifference, Some(50)),
             None,
         );
         let primal_only = solve_from(fine(), Some(&coarse.trajectory));
-        let mut staged = fine();
-        staged.method.continuation = vec![50];
-        let staged = solve_from(staged, None);
+        // The default, `Continuation::Auto`, stages N = 400 from N = 50: nothing in
+        // case 1 limits the state.
+        let staged = solve_from(
+            problem("1", f, DiscretizationKind::CentralDifference, Some(400)),
+            None,
+        );
+        assert_eq!(starts(&staged), [(50, false), (400, true)], "{f:?}");
         let fine_stage = staged.stages.last().unwrap();
         eprintln!(
             "case 1 {f:?} CD N = 400: {} iterations cold, {} from the N = 50 trajectory, {} with its multipliers",
@@ -436,4 +444,74 @@ fn continuation_carries_the_multipliers_to_the_fine_mesh() {
             cold.final_time
         );
     }
+}
+
+/// (intervals, started from the previous stage) of each stage.
+fn starts(o: &Outcome) -> Vec<(usize, bool)> {
+    o.stages
+        .iter()
+        .map(|s| (s.intervals, s.from_previous))
+        .collect()
+}
+
+#[test]
+fn auto_continuation_solves_the_fine_mesh_cold_when_a_state_constraint_is_active() {
+    // Case 2's |q2| <= 2 is active at the N = 50 optimum: the fine stage starts from
+    // the guess, so it is the cold solve itself, after the coarse probe.
+    let f = Formulation::DifferentialInclusion;
+    let mut cold = problem("2", f, DiscretizationKind::CentralDifference, Some(400));
+    cold.method.continuation = Continuation::Meshes(Vec::new());
+    let cold = solve_from(cold, None);
+    let auto = solve_from(
+        problem("2", f, DiscretizationKind::CentralDifference, Some(400)),
+        None,
+    );
+    assert_eq!(starts(&auto), [(50, false), (400, false)]);
+    assert!(auto.solution.status.is_success(), "{:?}", auto.stages);
+    assert_eq!(auto.stages[1].iterations, cold.solution.iterations);
+    assert_eq!(auto.final_time, cold.final_time);
+    // The activity test itself, on the two coarse optima.
+    for (case, active) in [("1", false), ("2", true)] {
+        let mut p = problem(case, f, DiscretizationKind::CentralDifference, Some(50));
+        p.method.continuation = Continuation::Meshes(Vec::new());
+        let (o, mut nlp) =
+            solve_task(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
+        assert_eq!(
+            nlp.state_constraint_active(&o.solution.x).unwrap(),
+            active,
+            "case {case}"
+        );
+    }
+}
+
+#[test]
+fn auto_continuation_falls_back_to_the_coarse_solution_when_the_cold_fine_solve_fails() {
+    // Case 2 with DC-CD at N = 200 ends locally infeasible from the guess (README's
+    // speed table); auto continuation then starts it from the N = 50 optimum. Should
+    // the cold solve ever succeed here, this test needs another failing case.
+    let p = problem(
+        "2",
+        Formulation::DirectCollocation,
+        DiscretizationKind::CentralDifference,
+        Some(200),
+    );
+    let o = solve_from(p, None);
+    let record: Vec<(usize, bool, bool)> = (o.stages.iter())
+        .map(|s| (s.intervals, s.from_previous, s.status.is_success()))
+        .collect();
+    assert_eq!(
+        record,
+        [(50, false, true), (200, false, false), (200, true, true)]
+    );
+    assert!(o.solution.status.is_success());
+    let r = reference_json("two_link_arm.json");
+    let c = &r["converged_estimates"]["2"];
+    let reference = 0.5
+        * (c["min_over_N400_runs"].as_f64().unwrap() + c["max_over_N400_runs"].as_f64().unwrap());
+    let err = (o.final_time - reference).abs() / reference;
+    assert!(err < 5e-3, "T = {} vs {reference}", o.final_time);
+    assert_eq!(
+        o.total_iterations(),
+        o.stages.iter().map(|s| s.iterations).sum::<usize>()
+    );
 }

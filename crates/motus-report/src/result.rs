@@ -93,6 +93,10 @@ pub struct StageResult {
     /// stage of `method.obstacle_continuation`).
     #[serde(default = "yes")]
     pub obstacles: bool,
+    /// Whether the stage started from the previous stage's solution (`false`: from the
+    /// default guess, as the first stage does and `continuation = "auto"` may).
+    #[serde(default)]
+    pub from_previous: bool,
     /// Status of the stage, as `status`.
     pub status: String,
     pub iterations: usize,
