@@ -3,9 +3,10 @@
 //! (`auto`: the compact interior-point method, pounce as its fallback) and with
 //! pounce alone, and the cost of one NLP evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
 //! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
-//! the per-evaluation costs. `staged` is case 1 at N = 1000 solved as `continuation =
-//! [50]` does: the whole `solve_task` (both stages, the fine mesh's transcription and
-//! the trajectory reconstruction included), against the cold solve of the same mesh.
+//! the per-evaluation costs. `staged` is case 1 at N = 1000 solved as the default
+//! `continuation = "auto"` does (a stage at N = 50 first): the whole `solve_task` (both
+//! stages, the fine mesh's transcription and the trajectory reconstruction included),
+//! against the cold solve of the same mesh.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use motus_ocp::{load_task, solve_task, DiscretizationKind, Formulation, Transcription};
@@ -176,20 +177,15 @@ fn staged(c: &mut Criterion) {
                 BatchSize::LargeInput,
             )
         });
-        let mut from50 = p.clone();
-        from50.method.continuation = motus_ocp::task::Continuation::Meshes(vec![50]);
-        g.bench_function(
-            BenchmarkId::new(format!("from50/case1_{name}"), 1000),
-            |b| {
-                b.iter(|| {
-                    let (o, _) =
-                        solve_task(from50.clone(), &AutoSolver, &options, None, &mut |_| {})
-                            .unwrap();
-                    assert!(o.solution.status.is_success());
-                    o.total_iterations()
-                })
-            },
-        );
+        g.bench_function(BenchmarkId::new(format!("auto/case1_{name}"), 1000), |b| {
+            b.iter(|| {
+                let (o, _) =
+                    solve_task(p.clone(), &AutoSolver, &options, None, &mut |_| {}).unwrap();
+                assert!(o.solution.status.is_success());
+                assert_eq!(o.stages.len(), 2, "the default stages N = 1000 from N = 50");
+                o.total_iterations()
+            })
+        });
     }
     g.finish();
 }

@@ -15,6 +15,9 @@
 //! a warm start (small bound push and multiplier floor, so a small barrier parameter).
 //! With obstacles (and `method.obstacle_continuation`), a first stage on the first mesh
 //! leaves them out: its optimum is a far better start than a guess through an obstacle.
+//! `continuation = "auto"` (the default) picks the coarse stages itself where they pay
+//! ([`auto_coarse_meshes`]) and solves the fine mesh cold where a state constraint is
+//! active at the coarse optimum.
 
 use crate::collision::CollisionCheck;
 use crate::discretization::DiscretizationKind;
@@ -87,23 +90,26 @@ impl Outcome {
 
 /// `Continuation::Auto` applies from this many final intervals on.
 const AUTO_MIN_INTERVALS: usize = 200;
-/// Its coarse mesh is the final one divided by this, but at least [`AUTO_COARSE_MIN`].
-const AUTO_REFINEMENT: usize = 20;
-const AUTO_COARSE_MIN: usize = 50;
+/// Its first stage, which also tells whether a state constraint is active.
+const AUTO_FIRST: usize = 50;
+/// The refinement between its later stages.
+const AUTO_REFINEMENT: usize = 10;
 
-/// The coarse mesh `Continuation::Auto` solves first, if any: for direct collocation
-/// and differential inclusion with central differences on at least
-/// `AUTO_MIN_INTERVALS` intervals, without a start trajectory or obstacles (which have
-/// their own first stage), max(N / 20, 50). Measured on the arm's cases 1, 3 and 3r
-/// (DI and DC, N = 200, 400, 1000), the fine stage from that solution takes 2 to 9
-/// iterations where a cold solve takes 7 to 16, and iterations x intervals summed over
-/// both stages are below the cold solve's in every run. A coarser mesh of N / 10 saves
-/// fine iterations (case 1 DI-CD at N = 1000: 12 + 5 against 10 + 9), but its solve is
-/// wasted where a state constraint turns out active, and case 2 takes 97 to 141
-/// iterations at N = 100 against 28 and 29 at 50. With Hermite, B-splines and
-/// Chebyshev the fine stage often took longer than a cold solve (case 1 DC-Hermite at
-/// N = 1000: 98 iterations in all against 51), so they are solved cold.
-pub fn auto_coarse_mesh(problem: &Problem, has_start: bool) -> Option<usize> {
+/// The coarser meshes `Continuation::Auto` solves first, if any: for direct collocation
+/// and differential inclusion with central differences on N >= `AUTO_MIN_INTERVALS`
+/// intervals, without a start trajectory or obstacles (which have their own first
+/// stage), N = 50 and then N / 10, N / 100, ... where they exceed 50 (N = 1000: 50, 100).
+///
+/// Measured on the arm's cases 1, 3 and 3r (DI and DC, N = 200 to 1000), the fine stage
+/// from the coarse solution takes 2 to 9 iterations where a cold solve takes 7 to 16,
+/// and fewer when the last refinement is at most 10x (case 1 DI-CD at N = 1000: 9 from
+/// N = 50, 5 from N = 100, which itself takes 4 from N = 50), so that the cost grows
+/// with N. The first stage stays at 50: it is wasted where a state constraint turns
+/// out active, and case 2 takes 28 and 29 iterations there against 97 to 141 at 100.
+/// With Hermite, B-splines and Chebyshev the fine stage often took longer than a cold
+/// solve (case 1 DC-Hermite at N = 1000: 98 iterations in all against 51), so they are
+/// solved cold.
+pub fn auto_coarse_meshes(problem: &Problem, has_start: bool) -> Vec<usize> {
     let m = &problem.method;
     let eligible = m.continuation == Continuation::Auto
         && m.discretization == DiscretizationKind::CentralDifference
@@ -111,7 +117,18 @@ pub fn auto_coarse_mesh(problem: &Problem, has_start: bool) -> Option<usize> {
         && m.intervals >= AUTO_MIN_INTERVALS
         && !has_start
         && !has_obstacles(problem);
-    eligible.then(|| (m.intervals / AUTO_REFINEMENT).max(AUTO_COARSE_MIN))
+    if !eligible {
+        return Vec::new();
+    }
+    let mut meshes = vec![AUTO_FIRST];
+    let mut k = m.intervals / AUTO_REFINEMENT;
+    let mut finer = Vec::new();
+    while k > AUTO_FIRST {
+        finer.push(k);
+        k /= AUTO_REFINEMENT;
+    }
+    meshes.extend(finer.into_iter().rev());
+    meshes
 }
 
 fn has_obstacles(problem: &Problem) -> bool {
@@ -124,14 +141,16 @@ fn has_obstacles(problem: &Problem) -> bool {
 /// Solves a task as its method says: from `start` (a previous trajectory) or the
 /// default guess, through the continuation stages, if any, to `method.intervals`.
 ///
-/// With `Continuation::Auto` and a coarse mesh from [`auto_coarse_mesh`], the fine
-/// stage starts from the coarse solution and its multipliers when that converged with
-/// no state path constraint active ([`Transcription::state_constraint_active`]), and
-/// from the default guess otherwise: the multiplier of a state constraint can
-/// concentrate at the junctions of its arcs, which move on a finer mesh (case 2 at
-/// N = 1000, with |q2| <= 2 active: 111 fine-stage iterations from the coarse solution,
-/// 34 cold). If that fine solve does not succeed (and was not stopped), the other start
-/// is tried; every attempt is a [`Stage`].
+/// With `Continuation::Auto` and coarse meshes from [`auto_coarse_meshes`], each stage
+/// starts from the previous one's solution and multipliers as long as the stages
+/// converge with no state path constraint active
+/// ([`Transcription::state_constraint_active`]). Once one is active (or a stage fails),
+/// the remaining coarse stages are skipped and the fine mesh is solved from the
+/// default guess: the multiplier of a state constraint can concentrate at the
+/// junctions of its arcs, which move on a finer mesh (case 2 at N = 1000, with
+/// |q2| <= 2 active: 111 fine-stage iterations from the N = 50 solution, 34 cold). If
+/// the fine solve does not succeed (and was not stopped), it is run again from the
+/// other start; every attempt is a [`Stage`].
 pub fn solve_task(
     problem: Problem,
     solver: &dyn NlpSolver,
@@ -139,11 +158,13 @@ pub fn solve_task(
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), TranscriptionError> {
-    let auto = auto_coarse_mesh(&problem, start.is_some());
-    let coarse = auto.map_or_else(
-        || problem.method.continuation.meshes().to_vec(),
-        |c| vec![c],
-    );
+    let auto_meshes = auto_coarse_meshes(&problem, start.is_some());
+    let auto = !auto_meshes.is_empty();
+    let coarse = if auto {
+        auto_meshes
+    } else {
+        problem.method.continuation.meshes().to_vec()
+    };
     let mut meshes: Vec<(usize, bool)> = coarse
         .iter()
         .chain([&problem.method.intervals])
@@ -174,9 +195,14 @@ pub fn solve_task(
             .as_ref()
             .filter(|s| s.2 == obstacles)
             .map(|s| (&s.0, &s.1));
-        if k == last && auto.is_some() {
-            let coarse_state_active = solved.as_ref().is_none_or(|s| s.3);
-            let starts: &[bool] = match (warm.is_some(), coarse_state_active) {
+        // Auto: once a stage failed or found a state constraint active, on to the
+        // fine mesh.
+        let cold_fine = solved.as_ref().is_none_or(|s| s.3);
+        if auto && k > 0 && k < last && cold_fine {
+            continue;
+        }
+        if k == last && auto {
+            let starts: &[bool] = match (warm.is_some(), cold_fine) {
                 (true, false) => &[true, false],
                 (true, true) => &[false, true],
                 (false, _) => &[false],
@@ -198,7 +224,7 @@ pub fn solve_task(
         let (outcome, mut nlp) = stager.run(intervals, obstacles, previous.as_ref(), warm)?;
         let usable = outcome.trajectory.q.iter().flatten().all(|v| v.is_finite())
             && outcome.trajectory.time.len() >= 2;
-        if k == last || stopped(outcome.solution.status) || (!usable && auto.is_none()) {
+        if k == last || stopped(outcome.solution.status) || (!usable && !auto) {
             return Ok(stager.finish(outcome, nlp));
         }
         if !usable {
@@ -206,9 +232,10 @@ pub fn solve_task(
             continue;
         }
         solved = if succeeded(outcome.solution.status) {
-            let active = nlp
-                .state_constraint_active(&outcome.solution.x)
-                .unwrap_or(true);
+            let active = auto
+                && nlp
+                    .state_constraint_active(&outcome.solution.x)
+                    .unwrap_or(true);
             let multipliers = WarmStart::from_solution(&outcome.solution);
             previous = Some(handover(&nlp, &outcome.solution.x, outcome.trajectory));
             Some((nlp, multipliers, obstacles, active))

@@ -335,9 +335,9 @@ pub struct MethodSpec {
 /// starting the next (see [`crate::solve::solve_task`]).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum Continuation {
-    /// One coarse stage where it pays (central differences on a fine mesh, see
-    /// [`crate::solve::auto_coarse_mesh`]), and a cold fine solve where the coarse
-    /// solution says its multipliers would mislead; `"auto"` in a task file.
+    /// Coarse stages where they pay (central differences on a fine mesh, see
+    /// [`crate::solve::auto_coarse_meshes`]), and a cold fine solve where a coarse
+    /// solution has a state constraint active; `"auto"` in a task file.
     #[default]
     Auto,
     /// These interval counts first, in increasing order; none for `[]` or `"none"`.
@@ -345,7 +345,7 @@ pub enum Continuation {
 }
 
 impl Continuation {
-    /// The explicit stages (none for `Auto`, whose stage depends on the mesh).
+    /// The explicit stages (none for `Auto`, whose stages depend on the mesh).
     pub fn meshes(&self) -> &[usize] {
         match self {
             Continuation::Auto => &[],

@@ -515,3 +515,55 @@ fn auto_continuation_falls_back_to_the_coarse_solution_when_the_cold_fine_solve_
         o.stages.iter().map(|s| s.iterations).sum::<usize>()
     );
 }
+
+#[test]
+fn auto_continuation_stages_fine_central_difference_meshes_by_tenfold_refinements() {
+    use motus_ocp::solve::auto_coarse_meshes;
+    let cd = DiscretizationKind::CentralDifference;
+    let f = Formulation::DifferentialInclusion;
+    for (n, want) in [
+        (100, vec![]),
+        (199, vec![]),
+        (200, vec![50]),
+        (500, vec![50]),
+        (600, vec![50, 60]),
+        (1000, vec![50, 100]),
+        (10_000, vec![50, 100, 1000]),
+    ] {
+        assert_eq!(
+            auto_coarse_meshes(&problem("1", f, cd, Some(n)), false),
+            want,
+            "N = {n}"
+        );
+    }
+    let p = |f, d| problem("1", f, d, Some(1000));
+    for q in [
+        p(f, DiscretizationKind::Hermite),
+        p(f, DiscretizationKind::BSpline),
+        p(Formulation::StateElimination, cd),
+    ] {
+        assert!(auto_coarse_meshes(&q, false).is_empty());
+    }
+    assert!(
+        auto_coarse_meshes(&p(f, cd), true).is_empty(),
+        "a start trajectory"
+    );
+    let mut listed = p(f, cd);
+    listed.method.continuation = Continuation::Meshes(vec![]);
+    assert!(auto_coarse_meshes(&listed, false).is_empty());
+
+    // Case 1 DI-CD at N = 1000: 50, 100, 1000, each from the previous; the fine stage
+    // needs at most half the cold solve's iterations, for the same optimum.
+    let auto = solve_from(p(f, cd), None);
+    assert_eq!(starts(&auto), [(50, false), (100, true), (1000, true)]);
+    let cold = solve_from(listed, None);
+    assert!(auto.solution.status.is_success() && cold.solution.status.is_success());
+    let fine = auto.stages.last().unwrap().iterations;
+    assert!(
+        2 * fine <= cold.solution.iterations,
+        "fine stage {fine}, cold {}",
+        cold.solution.iterations
+    );
+    let rel = (auto.final_time - cold.final_time).abs() / cold.final_time;
+    assert!(rel < 1e-9, "T = {} vs {}", auto.final_time, cold.final_time);
+}
