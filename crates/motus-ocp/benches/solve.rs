@@ -4,8 +4,8 @@
 //! pounce alone, and the cost of one NLP evaluation. `cargo bench -p motus-ocp --bench solve`; set MOTUS_BENCH_FULL=1 for
 //! every pair at N = 20, 50, 200, 1000 (slow), otherwise DI-CD and DC-CD at N = 50 and
 //! the per-evaluation costs. `staged` is case 1 at N = 1000 solved as the default
-//! `continuation = "auto"` does (a stage at N = 50 first): the whole `solve_task` (both
-//! stages, the fine mesh's transcription and the trajectory reconstruction included),
+//! `continuation = "auto"` does (stages at N = 50 and 100 first): the whole `solve_task`
+//! (all stages, their transcriptions and the trajectory reconstruction included),
 //! against the cold solve of the same mesh.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
@@ -182,7 +182,8 @@ fn staged(c: &mut Criterion) {
                 let (o, _) =
                     solve_task(p.clone(), &AutoSolver, &options, None, &mut |_| {}).unwrap();
                 assert!(o.solution.status.is_success());
-                assert_eq!(o.stages.len(), 2, "the default stages N = 1000 from N = 50");
+                let meshes: Vec<usize> = o.stages.iter().map(|s| s.intervals).collect();
+                assert_eq!(meshes, [50, 100, 1000], "the default's stages");
                 o.total_iterations()
             })
         });
