@@ -178,8 +178,8 @@ struct MethodArgs {
     solver: Option<String>,
     #[arg(long)]
     tolerance: Option<f64>,
-    /// Coarser interval counts solved first, e.g. `10,20`; `auto` (the default: one coarse
-    /// stage for central differences from N = 200 on) or `none`.
+    /// Coarser interval counts solved first, e.g. `10,20`; `auto` (the default: for central
+    /// differences from N = 200 on, N = 50 and then tenfold refinements) or `none`.
     #[arg(long)]
     continuation: Option<String>,
 }
