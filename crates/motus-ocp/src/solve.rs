@@ -104,7 +104,7 @@ const AUTO_REFINEMENT: usize = 10;
 /// from the coarse solution takes 2 to 9 iterations where a cold solve takes 7 to 16,
 /// and fewer when the last refinement is at most 10x (case 1 DI-CD at N = 1000: 9 from
 /// N = 50, 5 from N = 100, which itself takes 4 from N = 50), so that the cost grows
-/// with N. The first stage stays at 50: it is wasted where a state constraint turns
+/// no faster than N. The first stage stays at 50: it is wasted where a state constraint turns
 /// out active, and case 2 takes 28 and 29 iterations there against 97 to 141 at 100.
 /// With Hermite, B-splines and Chebyshev the fine stage often took longer than a cold
 /// solve (case 1 DC-Hermite at N = 1000: 98 iterations in all against 51), so they are
