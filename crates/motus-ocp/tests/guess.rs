@@ -486,9 +486,9 @@ fn auto_continuation_solves_the_fine_mesh_cold_when_a_state_constraint_is_active
 
 #[test]
 fn auto_continuation_falls_back_to_the_coarse_solution_when_the_cold_fine_solve_fails() {
-    // Case 2 with DC-CD at N = 200 ends locally infeasible from the guess (README's
-    // speed table); auto continuation then starts it from the N = 50 optimum. Should
-    // the cold solve ever succeed here, this test needs another failing case.
+    // Case 2 with DC-CD at N = 200 ends locally infeasible from the guess (with either
+    // solver, `--continuation none`); auto continuation then starts it from the N = 50
+    // optimum. Should the cold solve ever succeed here, this test needs another case.
     let p = problem(
         "2",
         Formulation::DirectCollocation,
