@@ -352,6 +352,17 @@ impl Continuation {
             Continuation::Meshes(m) => m,
         }
     }
+
+    /// `"auto"` or `"none"`.
+    pub fn from_word(word: &str) -> Result<Self, String> {
+        match word {
+            "auto" => Ok(Continuation::Auto),
+            "none" => Ok(Continuation::Meshes(Vec::new())),
+            other => Err(format!(
+                "`{other}` is not \"auto\", \"none\" or a list of interval counts"
+            )),
+        }
+    }
 }
 
 /// Written as `"auto"`, `"none"` or a list of interval counts.
@@ -386,19 +397,6 @@ impl serde::Serialize for Continuation {
         match self {
             Continuation::Auto => s.serialize_str("auto"),
             Continuation::Meshes(m) => m.serialize(s),
-        }
-    }
-}
-
-impl Continuation {
-    /// `"auto"` or `"none"`.
-    pub fn from_word(word: &str) -> Result<Self, String> {
-        match word {
-            "auto" => Ok(Continuation::Auto),
-            "none" => Ok(Continuation::Meshes(Vec::new())),
-            other => Err(format!(
-                "`{other}` is not \"auto\", \"none\" or a list of interval counts"
-            )),
         }
     }
 }

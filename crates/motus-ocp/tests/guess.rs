@@ -257,8 +257,6 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
     assert!(s.stages.is_empty());
 }
 
-/// Every variable and row has a site, and moving multipliers onto the same mesh keeps
-/// every one of them: each family's sites are told apart by their times (or order).
 /// Whether each variable is free (its bounds differ).
 fn free_variables(nlp: &Transcription) -> Vec<bool> {
     use motus_solve::Nlp;
@@ -269,6 +267,9 @@ fn free_variables(nlp: &Transcription) -> Vec<bool> {
     xl.iter().zip(&xu).map(|(l, u)| l != u).collect()
 }
 
+/// Every variable and row has a site, and moving multipliers onto the same mesh keeps
+/// every one of them but the reactions of fixed variables: each family's sites are
+/// told apart by their times (or order).
 #[test]
 fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
     let mut tasks: Vec<Problem> = Vec::new();
