@@ -226,15 +226,13 @@ impl Discretization {
         }
     }
 
-    /// q(s) and q'(s) on a C1 curve, for warm-starting a finer mesh: central
-    /// differences by the cubic Hermite of the node values and central slopes (their
-    /// linear interpolation in [`Self::sample`] has kinks that a finer mesh's second
-    /// differences would turn into spikes in q''), the others as [`Self::sample`].
-    pub fn sample_smooth(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64]) {
-        if self.kind != DiscretizationKind::CentralDifference {
-            let mut ddq = vec![0.0; self.dof];
-            return self.sample(x, s, q, dq, &mut ddq);
-        }
+    /// Central differences only: q(s) and q'(s) on a C1 curve, the cubic Hermite of
+    /// the node values and central slopes, for warm-starting a finer mesh (the linear
+    /// interpolation of [`Self::sample`] has kinks that a finer mesh's second
+    /// differences would turn into spikes in q''; the other discretizations' samples
+    /// are C1 already).
+    pub fn central_difference_c1(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64]) {
+        debug_assert_eq!(self.kind, DiscretizationKind::CentralDifference);
         let h = 1.0 / self.intervals as f64;
         let s = s.clamp(0.0, 1.0);
         let i = ((s / h).floor() as usize).min(self.intervals - 1);

@@ -321,17 +321,24 @@ impl Stager<'_, '_> {
     }
 }
 
-/// The trajectory the next stage starts from: the stage's own, with q and qd on the
-/// discretization's C1 curve ([`crate::discretization::Discretization::sample_smooth`]).
+/// The trajectory the next stage starts from: the stage's own, with q and qd
+/// resampled at the sample times, for central differences on a C1 curve
+/// ([`crate::discretization::Discretization::central_difference_c1`]).
 fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
     let Some(d) = &nlp.discretization else {
         return samples;
     };
     let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
     let t_final = nlp.final_time(x);
-    let mut dq = vec![0.0; d.dof];
+    let central = d.kind == crate::discretization::DiscretizationKind::CentralDifference;
+    let (mut dq, mut ddq) = (vec![0.0; d.dof], vec![0.0; d.dof]);
     for ((t, q), qd) in samples.time.iter().zip(&mut samples.q).zip(&mut samples.qd) {
-        d.sample_smooth(xs, t / t_final, q, &mut dq);
+        let s = t / t_final;
+        if central {
+            d.central_difference_c1(xs, s, q, &mut dq);
+        } else {
+            d.sample(xs, s, q, &mut dq, &mut ddq);
+        }
         for (v, d) in qd.iter_mut().zip(&dq) {
             *v = d / t_final;
         }

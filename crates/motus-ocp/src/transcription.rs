@@ -870,26 +870,24 @@ impl Transcription {
         let near = |v: f64, bound: f64| {
             bound.is_finite() && (v - bound).abs() <= ACTIVE_TOLERANCE * bound.abs().max(1.0)
         };
-        let active = |v: f64, lo: f64, hi: f64, site: &Site| {
-            lo != hi && site.family.is_state_constraint() && (near(v, lo) || near(v, hi))
+        let any_active = |v: &[f64], lo: &[f64], hi: &[f64], sites: &[Site]| {
+            (0..v.len()).any(|i| {
+                lo[i] != hi[i]
+                    && sites[i].family.is_state_constraint()
+                    && (near(v[i], lo[i]) || near(v[i], hi[i]))
+            })
         };
-        let vars = (x
-            .iter()
-            .zip(&self.x_lower)
-            .zip(&self.x_upper)
-            .zip(&self.var_sites))
-        .any(|(((&v, &lo), &hi), site)| active(v, lo, hi, site));
-        if vars {
+        if any_active(x, &self.x_lower, &self.x_upper, &self.var_sites) {
             return Ok(true);
         }
         let mut g = vec![0.0; self.n_cons];
         self.constraints(x, &mut g)?;
-        Ok((g
-            .iter()
-            .zip(&self.g_lower)
-            .zip(&self.g_upper)
-            .zip(&self.row_sites))
-        .any(|(((&v, &lo), &hi), site)| active(v, lo, hi, site)))
+        Ok(any_active(
+            &g,
+            &self.g_lower,
+            &self.g_upper,
+            &self.row_sites,
+        ))
     }
 
     pub fn variables(&self) -> usize {

@@ -1608,26 +1608,17 @@ struct Accepted {
     point: Point,
 }
 
-/// IPOPT's initial-point rule: at least `BOUND_PUSH` (relative) inside each
-/// finite bound, and never past the middle of a narrow box.
+/// IPOPT's initial-point rule: at least `push` (relative) inside each finite bound,
+/// and never past the middle of a narrow box.
 fn push_inside(v: f64, l: f64, u: f64, push: f64) -> f64 {
-    let width = u - l;
+    // With an infinite width, the relative push alone.
+    let margin = |bound: f64| (push * bound.abs().max(1.0)).min(push * (u - l));
     let mut v = v;
     if l.is_finite() {
-        let p = (push * l.abs().max(1.0)).min(if width.is_finite() {
-            push * width
-        } else {
-            f64::INFINITY
-        });
-        v = v.max(l + p);
+        v = v.max(l + margin(l));
     }
     if u.is_finite() {
-        let p = (push * u.abs().max(1.0)).min(if width.is_finite() {
-            push * width
-        } else {
-            f64::INFINITY
-        });
-        v = v.min(u - p);
+        v = v.min(u - margin(u));
     }
     if l.is_finite() && u.is_finite() && !(v > l && v < u) {
         v = 0.5 * (l + u);
