@@ -10,13 +10,11 @@ use clap::{Args, Parser, Subcommand};
 use motus_model::dynamics::inverse_dynamics;
 use motus_model::file::model_to_spec;
 use motus_model::{resolve_model, Data, Model};
-use motus_ocp::guess::GuessError;
 use motus_ocp::task::{
-    Continuation, Formulation, GuessChoice, HessianChoice, LinearSolverChoice, Problem,
-    SolverChoice,
+    Continuation, Formulation, HessianChoice, LinearSolverChoice, Problem, SolverChoice,
 };
-use motus_ocp::TranscriptionError;
 use motus_ocp::{load_task, DiscretizationKind, Outcome, Samples, Transcription};
+use motus_ocp::{Profile, SolveError, Start, TranscriptionError};
 use motus_report::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory};
 use motus_solve::{HessianMode, IterationInfo, LinearSolver, SolveStatus, SolverOptions};
 use std::io::Write;
@@ -343,7 +341,7 @@ impl MethodArgs {
 
 /// A transcription error (too few intervals, bad control points, an unsupported
 /// combination) as an input error naming the task file and the overriding flags.
-fn method_error(task: &Path, m: &MethodArgs, e: TranscriptionError) -> anyhow::Error {
+fn method_error(task: &Path, m: &MethodArgs, e: impl std::fmt::Display) -> anyhow::Error {
     let flags = m.overrides();
     let with = if flags.is_empty() {
         String::new()
@@ -476,7 +474,7 @@ fn solve(
     stop: Option<Arc<AtomicBool>>,
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Outcome, Transcription), TranscriptionError> {
+) -> Result<(Outcome, Transcription), SolveError> {
     let options = solver_options(&p, stop);
     let solver = p.method.solver.solver();
     motus_ocp::solve_task(p, solver, &options, start, observer)
@@ -675,7 +673,7 @@ fn solve_command(
     let mut printer = progress_printer(quiet);
     let (outcome, nlp) =
         solve(p, Some(stop), initial.as_ref(), &mut printer).map_err(|e| match (e, guess) {
-            (TranscriptionError::Guess(e @ GuessError::Samples(_)), Some(dir)) => {
+            (SolveError::Transcription(e @ TranscriptionError::Start(_)), Some(dir)) => {
                 anyhow!("{}: {e}", dir.join("result.json").display())
             }
             (e, _) => method_error(task, m, e),
@@ -819,12 +817,14 @@ fn compare_command(
     let mut skipped = Vec::new();
     let mut runnable = Vec::new();
     for &(f, d) in &pairs {
-        // `auto` never fails on its IK (it falls back), so the check skips that solve.
-        let mut checked = problem_of(f, d);
-        if checked.method.guess == GuessChoice::Auto {
-            checked.method.guess = GuessChoice::Linear;
-        }
-        match Transcription::new(checked) {
+        // Building is pure: the start does not matter for the check.
+        let checked = problem_of(f, d);
+        let still = Profile {
+            start: checked.q0.clone(),
+            end: checked.q0.clone(),
+            rest_to_rest: false,
+        };
+        match Transcription::new(checked, Start::Profile(&still)) {
             Ok(_) => runnable.push((f, d)),
             Err(TranscriptionError::Unsupported(why)) => skipped.push((f, d, why)),
             Err(e) => {
@@ -891,7 +891,11 @@ fn compare_command(
 
 fn check_command(task: &Path, m: &MethodArgs) -> Result<(), Failure> {
     let p = load_problem(task, m)?;
-    let mut nlp = Transcription::new(p).map_err(|e| method_error(task, m, e))?;
+    let solver = p.method.solver.solver();
+    let (profile, _) = motus_ocp::strategy::guess::default_profile(&p, solver)
+        .map_err(|e| method_error(task, m, e))?;
+    let mut nlp =
+        Transcription::new(p, Start::Profile(&profile)).map_err(|e| method_error(task, m, e))?;
     let mut x = nlp.initial_guess().to_vec();
     // Move off the (often symmetric) guess deterministically so no entry vanishes by accident.
     for (i, v) in x.iter_mut().enumerate() {

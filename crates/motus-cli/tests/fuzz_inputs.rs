@@ -14,7 +14,7 @@ use motus_model::dynamics::{cholesky_solve, forward_dynamics, inverse_dynamics, 
 use motus_model::file::{build_model, parse_model_spec};
 use motus_model::{Data, Model};
 use motus_ocp::task::build_problem;
-use motus_ocp::{DiscretizationKind, Formulation, Problem, TaskSpec, Transcription};
+use motus_ocp::{DiscretizationKind, Formulation, Problem, TaskSpec};
 use motus_solve::{PounceSolver, SolverOptions};
 use std::cell::RefCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -450,7 +450,7 @@ fn mutated_input_files_never_panic_the_loaders() {
             Ok(None) => (true, false),
             Ok(Some(mut p)) => {
                 bound_size(&mut p, 400, &mut sub);
-                (true, Transcription::new(p).is_ok())
+                (true, motus_ocp::transcribe(p).is_ok())
             }
         });
         match outcome {

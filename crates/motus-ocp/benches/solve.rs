@@ -9,7 +9,7 @@
 //! against the cold solve of the same mesh.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-use motus_ocp::{load_task, solve_task, DiscretizationKind, Formulation, Transcription};
+use motus_ocp::{load_task, solve_task, transcribe, DiscretizationKind, Formulation};
 use motus_solve::{AutoSolver, HessianMode, Nlp, NlpSolver, PounceSolver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -34,9 +34,9 @@ fn evaluations(c: &mut Criterion) {
         let p = problem("case1", f, DiscretizationKind::CentralDifference, 50);
         // Building the transcription is part of every `solve` sample below.
         g.bench_function(BenchmarkId::new("build", name), |b| {
-            b.iter(|| Transcription::new(black_box(p.clone())).unwrap())
+            b.iter(|| transcribe(black_box(p.clone())).unwrap().0)
         });
-        let mut nlp = Transcription::new(p).unwrap();
+        let mut nlp = transcribe(p).unwrap().0;
         let dims = nlp.dims();
         let x: Vec<f64> = nlp
             .initial_guess()
@@ -134,7 +134,7 @@ fn solves(c: &mut Criterion) {
                 }
                 let p = problem(case, f, d, n);
                 let mut options = SolverOptions::default();
-                if !Transcription::new(p.clone()).unwrap().has_exact_hessian() {
+                if !transcribe(p.clone()).unwrap().0.has_exact_hessian() {
                     options.hessian = HessianMode::Lbfgs;
                 }
                 let solvers: [(&str, &dyn NlpSolver); 2] =
@@ -145,7 +145,7 @@ fn solves(c: &mut Criterion) {
                     // transcription is built outside the timed part.
                     g.bench_function(id, |b| {
                         b.iter_batched(
-                            || Transcription::new(p.clone()).unwrap(),
+                            || transcribe(p.clone()).unwrap().0,
                             |mut nlp| {
                                 let s = solver.solve(&mut nlp, &options, &mut |_| {});
                                 assert!(s.status.is_success());
@@ -172,7 +172,7 @@ fn staged(c: &mut Criterion) {
         let options = SolverOptions::default();
         g.bench_function(BenchmarkId::new(format!("cold/case1_{name}"), 1000), |b| {
             b.iter_batched(
-                || Transcription::new(p.clone()).unwrap(),
+                || transcribe(p.clone()).unwrap().0,
                 |mut nlp| AutoSolver.solve(&mut nlp, &options, &mut |_| {}).iterations,
                 BatchSize::LargeInput,
             )

@@ -3,8 +3,9 @@
 mod common;
 
 use common::{pairs, problem};
+use motus_ocp::blocks::Derivatives;
 use motus_ocp::task::build_problem;
-use motus_ocp::{solve_problem, DiscretizationKind, Formulation, TaskSpec, Transcription};
+use motus_ocp::{solve_problem, transcribe, DiscretizationKind, Formulation, TaskSpec};
 use motus_solve::{check_derivatives, AutoSolver, CheckOptions, SolverOptions};
 
 /// A unit mass on a prismatic joint, |F| <= 1, rest to rest over a distance of 1:
@@ -96,7 +97,7 @@ fn exact_jacobians_and_hessians_match_finite_differences_for_every_pair() {
         for (f, d) in pairs() {
             let mut p = problem(case, f, d, Some(8));
             p.method.control_points = Some(7);
-            let mut nlp = Transcription::new(p).unwrap();
+            let mut nlp = transcribe(p).unwrap().0;
             let x = perturbed(nlp.initial_guess());
             let options = CheckOptions {
                 hessian: nlp.has_exact_hessian(),
@@ -170,9 +171,9 @@ term = "joint_displacement"
                 let text = format!("model = \"{model}\"\n{time}{terms}\n[method]\nformulation = \"{f}\"\ndiscretization = \"{d}\"\nintervals = 4\ncontrol_points = 5\n");
                 let spec: TaskSpec = toml::from_str(&text).unwrap();
                 let p = build_problem(&spec, "structured.toml", std::path::Path::new(".")).unwrap();
-                let mut nlp = Transcription::new(p).unwrap();
+                let mut nlp = transcribe(p).unwrap().0;
                 assert!(
-                    nlp.structured_blocks() > 0,
+                    nlp.blocks_with(Derivatives::Structured) > 0,
                     "{model} {f}-{d}: the structured path is not used"
                 );
                 let x: Vec<f64> = nlp

@@ -3,9 +3,13 @@
 
 use motus_model::spatial::{M3, V3};
 use motus_model::Model;
-use motus_ocp::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
-use motus_ocp::blocks::LocalForm;
-use motus_ocp::collision::*;
+use motus_ocp::blocks::ad::{
+    jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2,
+};
+use motus_ocp::blocks::collision::CollisionBlock;
+use motus_ocp::blocks::kinematic::KinematicWork;
+use motus_ocp::blocks::{Block, InputMap, LocalForm, Workspace};
+use motus_ocp::geometry::*;
 use motus_ocp::task::build_problem;
 use motus_ocp::TaskSpec;
 use num_dual::{Dual64, HyperDual64};
@@ -545,18 +549,18 @@ fn upper_body_block(obstacles: &[Obstacle], mixed: bool) -> CollisionBlock {
             }
         })
         .collect();
-    let pairs = collision_checks(model, obstacles);
+    let checks = collision_checks(model, obstacles);
     CollisionBlock {
-        problem: problem.clone(),
-        q,
-        inputs: if mixed { 2 * n } else { n },
-        pairs,
+        model: Arc::clone(&problem.model),
+        checks,
+        map: mixed.then(|| InputMap::new(q, 2 * n)),
     }
 }
 
-fn eval(block: &CollisionBlock, x: &[f64], sc: &mut Scratch<f64>) -> Vec<f64> {
-    let mut out = vec![0.0; block.outputs()];
-    block.eval(x, &mut out, sc);
+/// The block's values through its map.
+fn eval(block: &CollisionBlock, x: &[f64], work: &mut Workspace) -> Vec<f64> {
+    let mut out = vec![0.0; Block::outputs(block)];
+    block.values(x, &mut out, work);
     out
 }
 
@@ -571,7 +575,7 @@ fn random_posture(model: &Model, rng: &mut Rng) -> Vec<f64> {
 #[test]
 fn collision_checks_cover_obstacles_and_self_pairs() {
     let block = upper_body_block(&[FRONT_BOX], false);
-    let model = &block.problem.model;
+    let model = &block.model;
     let shapes: usize = model.links.iter().map(|l| l.shapes.len()).sum();
     let self_pairs: usize = model
         .self_collision
@@ -579,7 +583,7 @@ fn collision_checks_cover_obstacles_and_self_pairs() {
         .map(|p| model.links[p.0].shapes.len() * model.links[p.1].shapes.len())
         .sum();
     assert!(shapes >= 10 && model.self_collision.len() == 12);
-    assert_eq!(block.pairs.len(), shapes + self_pairs);
+    assert_eq!(block.checks.len(), shapes + self_pairs);
     let checks = collision_checks(model, &[]);
     assert_eq!(checks.len(), self_pairs);
     assert!(checks
@@ -590,11 +594,11 @@ fn collision_checks_cover_obstacles_and_self_pairs() {
 #[test]
 fn natural_posture_clears_itself_and_the_box_and_a_folded_arm_does_not() {
     let block = upper_body_block(&[FRONT_BOX], false);
-    let model = block.problem.model.clone();
-    let mut sc = Scratch::<f64>::new(&model);
+    let model = block.model.clone();
+    let mut sc = Workspace::new(Arc::clone(&model));
     let qn = model.q_natural();
     let out = eval(&block, &qn, &mut sc);
-    for (check, d) in block.pairs.iter().zip(&out) {
+    for (check, d) in block.checks.iter().zip(&out) {
         assert!(*d > 0.0, "{check:?}: {d}");
     }
     // The right forearm folded across the belly hits the trunk (as in the model tests).
@@ -608,7 +612,7 @@ fn natural_posture_clears_itself_and_the_box_and_a_folded_arm_does_not() {
     }
     let out = eval(&block, &across, &mut sc);
     let forearm = model.joint_index("r_forearm_pronation").unwrap();
-    assert!(block.pairs.iter().zip(&out).any(|(c, d)| matches!(
+    assert!(block.checks.iter().zip(&out).any(|(c, d)| matches!(
         c,
         CollisionCheck::SelfPair { link_a, .. } if *link_a == forearm
     ) && *d < 0.0));
@@ -617,7 +621,7 @@ fn natural_posture_clears_itself_and_the_box_and_a_folded_arm_does_not() {
     reach[model.joint_index("r_shoulder_flexion").unwrap()] = 1.2;
     let out = eval(&block, &reach, &mut sc);
     let hand = model.joint_index("r_wrist_deviation").unwrap();
-    assert!(block.pairs.iter().zip(&out).any(|(c, d)| matches!(
+    assert!(block.checks.iter().zip(&out).any(|(c, d)| matches!(
         c,
         CollisionCheck::LinkObstacle { link, .. } if *link == hand
     ) && *d < 0.0));
@@ -647,24 +651,21 @@ fn block_derivatives_match_central_differences() {
     let mut contacts = [0; 2];
     for (trial, mixed) in [false, false, false, true, true].into_iter().enumerate() {
         let block = upper_body_block(&obstacles, mixed);
-        let model = block.problem.model.clone();
-        let (ni, no) = (block.inputs(), block.outputs());
+        let model = block.model.clone();
+        let (ni, no) = (block.variables(), Block::outputs(&block));
         let mut x: Vec<f64> = random_posture(&model, &mut rng);
         if mixed {
             x.extend(random_posture(&model, &mut rng));
         }
-        let mut s0 = Scratch::<f64>::new(&model);
-        let mut s1 = Scratch::<D1>::new(&model);
-        let mut s2 = Scratch::<D2>::new(&model);
-        let mut buf = AdBuffers::default();
+        let mut work = Workspace::new(Arc::clone(&model));
         let mut values = vec![0.0; no];
         let mut jac = vec![0.0; no * ni];
-        jacobian(&block, &x, &mut values, &mut jac, &mut s1, &mut buf);
-        let y0 = eval(&block, &x, &mut s0);
+        block.jacobian(&x, &mut values, &mut jac, &mut work);
+        let y0 = eval(&block, &x, &mut work);
         for r in 0..no {
             close(values[r], y0[r], 1e-14, "values");
         }
-        for (check, d) in block.pairs.iter().zip(&values) {
+        for (check, d) in block.checks.iter().zip(&values) {
             let in_box = matches!(
                 check,
                 CollisionCheck::LinkObstacle {
@@ -682,28 +683,28 @@ fn block_derivatives_match_central_differences() {
             let (mut xp, mut xm) = (x.clone(), x.clone());
             xp[i] += h;
             xm[i] -= h;
-            let (yp, ym) = (eval(&block, &xp, &mut s0), eval(&block, &xm, &mut s0));
+            let (yp, ym) = (eval(&block, &xp, &mut work), eval(&block, &xm, &mut work));
             for r in 0..no {
                 let fd = (yp[r] - ym[r]) / (2.0 * h);
                 let err = (fd - jac[r * ni + i]).abs() / (1.0 + fd.abs());
                 worst = worst.max(err);
                 assert!(
                     err < 1e-6,
-                    "trial {trial}: d y{r} ({:?}) / d x{i}: AD {} vs FD {fd}",
-                    block.pairs[r],
+                    "trial {trial}: d y{r} ({:?}) / d x{i}: exact {} vs FD {fd}",
+                    block.checks[r],
                     jac[r * ni + i]
                 );
             }
         }
-        assert!(jac.iter().any(|v| v.abs() > 1e-3));
+        assert!(jac.iter().any(|v: &f64| v.abs() > 1e-3));
 
         // Hessian of sum w_r y_r against central differences of the exact gradient.
         let w: Vec<f64> = (0..no).map(|_| rng.range(-1.0, 1.0)).collect();
         let mut hess = vec![0.0; ni * (ni + 1) / 2];
-        weighted_hessian(&block, &x, &w, &mut hess, &mut s2, &mut buf);
-        let grad = |x: &[f64], s1: &mut Scratch<D1>, buf: &mut AdBuffers| {
+        block.hessian(&x, &w, &mut hess, &mut work);
+        let mut grad = |x: &[f64]| {
             let (mut val, mut j) = (vec![0.0; no], vec![0.0; no * ni]);
-            jacobian(&block, x, &mut val, &mut j, s1, buf);
+            block.jacobian(x, &mut val, &mut j, &mut work);
             (0..ni)
                 .map(|i| (0..no).map(|r| w[r] * j[r * ni + i]).sum::<f64>())
                 .collect::<Vec<f64>>()
@@ -713,18 +714,18 @@ fn block_derivatives_match_central_differences() {
             let (mut xp, mut xm) = (x.clone(), x.clone());
             xp[i] += h;
             xm[i] -= h;
-            let (gp, gm) = (grad(&xp, &mut s1, &mut buf), grad(&xm, &mut s1, &mut buf));
+            let (gp, gm) = (grad(&xp), grad(&xm));
             for k in 0..=i {
                 let fd = (gp[k] - gm[k]) / (2.0 * h);
-                let ad = hess[i * (i + 1) / 2 + k];
-                let err = (fd - ad).abs() / (1.0 + fd.abs());
+                let exact = hess[i * (i + 1) / 2 + k];
+                let err = (fd - exact).abs() / (1.0 + fd.abs());
                 assert!(
                     err < 1e-5,
-                    "trial {trial}: d2/dx{i}dx{k}: AD {ad} vs FD {fd}"
+                    "trial {trial}: d2/dx{i}dx{k}: exact {exact} vs FD {fd}"
                 );
             }
         }
-        assert!(hess.iter().any(|v| v.abs() > 1e-3));
+        assert!(hess.iter().any(|v: &f64| v.abs() > 1e-3));
         eprintln!("trial {trial}: {no} checks, {ni} inputs, worst Jacobian error {worst:.1e}");
     }
     // Random postures within the limits hit the box and the body: the checks saw both
@@ -739,12 +740,12 @@ fn block_derivatives_match_central_differences() {
 fn closed_form_block_derivatives_equal_the_generic_ad() {
     let obstacles = one_of_each_obstacle();
     let block = upper_body_block(&obstacles, false);
-    let model = block.problem.model.clone();
-    let (n, no) = (model.dof(), block.outputs());
+    let model = block.model.clone();
+    let (n, no) = (model.dof(), LocalFunction::outputs(&block));
     let mut s1 = Scratch::<D1>::new(&model);
     let mut s2 = Scratch::<D2>::new(&model);
     let mut buf = AdBuffers::default();
-    let mut kw = motus_ocp::kinematic::KinematicWork::new(&model);
+    let mut kw = KinematicWork::new(&model);
     let mut rng = Rng(77);
     for _ in 0..4 {
         let q = random_posture(&model, &mut rng);
@@ -772,20 +773,19 @@ fn closed_form_block_derivatives_equal_the_generic_ad() {
 fn closed_form_target_derivatives_equal_the_generic_ad() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/upper-body/reach.toml");
     let (_, problem) = motus_ocp::load_task(&path).unwrap();
-    let problem = Arc::new(problem);
     let model = problem.model.clone();
     let n = model.dof();
-    let block = motus_ocp::blocks::TargetBlock {
-        problem: problem.clone(),
-        q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
-        inputs: n,
+    let block = motus_ocp::blocks::target::TargetBlock {
+        model: Arc::clone(&model),
+        targets: problem.final_points.clone(),
+        map: InputMap::new((0..n).map(|j| vec![(j, 1.0)]).collect(), n),
     };
-    let no = block.outputs();
+    let no = LocalFunction::outputs(&block);
     assert_eq!(no, 3);
     let mut s1 = Scratch::<D1>::new(&model);
     let mut s2 = Scratch::<D2>::new(&model);
     let mut buf = AdBuffers::default();
-    let mut kw = motus_ocp::kinematic::KinematicWork::new(&model);
+    let mut kw = KinematicWork::new(&model);
     let mut rng = Rng(78);
     for _ in 0..3 {
         let q = random_posture(&model, &mut rng);

@@ -5,10 +5,10 @@
 mod common;
 
 use common::{example, problem, reference_json};
-use motus_ocp::guess::{ik_posture, target_miss, warm_start, GuessError};
+use motus_ocp::strategy::guess::{ik_posture, target_miss, GuessError};
 use motus_ocp::task::{Continuation, GuessChoice};
 use motus_ocp::{load_task, solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
-use motus_ocp::{Problem, Transcription};
+use motus_ocp::{transcribe, Problem, Start, Transcription, TranscriptionError};
 use motus_solve::{AutoSolver, PounceSolver, SolverOptions};
 
 fn reach() -> Problem {
@@ -47,8 +47,8 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
         );
     }
     // The default guess of the transcription ends at that posture.
-    let nlp = Transcription::new(p.clone()).unwrap();
-    let samples = motus_ocp::solve::reconstruct(&nlp, nlp.initial_guess(), 11);
+    let (nlp, _) = transcribe(p.clone()).unwrap();
+    let samples = nlp.trajectory(nlp.initial_guess(), 11);
     let end = samples.q.last().unwrap();
     assert!(
         target_miss(&p, end) < 1e-6,
@@ -78,9 +78,9 @@ fn unreachable_target_within_the_joint_limits_is_an_error() {
         other => panic!("expected an IK error, got {other:?}"),
     }
     // `auto` falls back to the linear guess; `ik` insists.
-    assert!(Transcription::new(p.clone()).is_ok());
+    assert!(transcribe(p.clone()).is_ok());
     p.method.guess = GuessChoice::Ik;
-    let err = Transcription::new(p).err().expect("the IK guess fails");
+    let err = transcribe(p).err().expect("the IK guess fails");
     assert!(err.to_string().contains("guess = \"linear\""), "{err}");
 }
 
@@ -188,9 +188,9 @@ fn warm_start_reproduces_the_previous_trajectory() {
     let o = solve_from(p.clone(), None);
     let mut finer = p.clone();
     finer.method.intervals = 60;
-    let nlp = Transcription::new(finer).unwrap();
-    let x = warm_start(&nlp, &o.trajectory).unwrap();
-    let again = motus_ocp::solve::reconstruct(&nlp, &x, o.trajectory.time.len());
+    let nlp = Transcription::new(finer.clone(), Start::Trajectory(&o.trajectory)).unwrap();
+    let x = nlp.initial_guess().to_vec();
+    let again = nlp.trajectory(&x, o.trajectory.time.len());
     assert!((nlp.final_time(&x) - o.final_time).abs() < 1e-12);
     for (a, b) in again.q.iter().zip(&o.trajectory.q) {
         for (u, v) in a.iter().zip(b) {
@@ -202,8 +202,8 @@ fn warm_start_reproduces_the_previous_trajectory() {
         ..Default::default()
     };
     assert!(matches!(
-        warm_start(&nlp, &bad),
-        Err(GuessError::Samples(_))
+        Transcription::new(finer, Start::Trajectory(&bad)),
+        Err(TranscriptionError::Start(_))
     ));
 }
 
@@ -291,8 +291,8 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
     }
     for p in tasks {
         let label = format!("{:?} {:?}", p.method.formulation, p.method.discretization);
-        let a = Transcription::new(p.clone()).unwrap();
-        let b = Transcription::new(p).unwrap();
+        let a = transcribe(p.clone()).unwrap().0;
+        let b = transcribe(p).unwrap().0;
         let (n, m) = (a.variables(), a.constraint_count());
         assert_eq!(
             (a.variable_sites().len(), a.row_sites().len()),
@@ -348,8 +348,8 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
         ),
         (Formulation::DirectCollocation, DiscretizationKind::Hermite),
     ] {
-        let a = Transcription::new(problem("2", f, d, Some(12))).unwrap();
-        let b = Transcription::new(problem("2", f, d, Some(24))).unwrap();
+        let a = transcribe(problem("2", f, d, Some(12))).unwrap().0;
+        let b = transcribe(problem("2", f, d, Some(24))).unwrap().0;
         let reaction = |free: &[bool]| -> Vec<f64> {
             free.iter().map(|&v| if v { 0.0 } else { 1e3 }).collect()
         };
@@ -372,20 +372,22 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
         }
     }
     // Another scheme gives no multipliers.
-    let a = Transcription::new(problem(
+    let a = transcribe(problem(
         "1",
         Formulation::DirectCollocation,
         DiscretizationKind::Hermite,
         Some(6),
     ))
-    .unwrap();
-    let b = Transcription::new(problem(
+    .unwrap()
+    .0;
+    let b = transcribe(problem(
         "1",
         Formulation::DifferentialInclusion,
         DiscretizationKind::Hermite,
         Some(6),
     ))
-    .unwrap();
+    .unwrap()
+    .0;
     let solution = motus_solve::WarmStart {
         constraint_multipliers: vec![0.0; a.constraint_count()],
         bound_multipliers_lower: vec![0.0; a.variables()],
@@ -519,7 +521,7 @@ fn auto_continuation_falls_back_to_the_coarse_solution_when_the_cold_fine_solve_
 
 #[test]
 fn auto_continuation_stages_fine_central_difference_meshes_by_tenfold_refinements() {
-    use motus_ocp::solve::auto_coarse_meshes;
+    use motus_ocp::strategy::auto_coarse_meshes;
     let cd = DiscretizationKind::CentralDifference;
     let f = Formulation::DifferentialInclusion;
     for (n, want) in [

@@ -4,8 +4,8 @@
 
 mod common;
 
-use motus_ocp::collision::{shape_distance, CollisionCheck};
-use motus_ocp::{solve_problem, Transcription};
+use motus_ocp::geometry::{shape_distance, CollisionCheck};
+use motus_ocp::solve_problem;
 use motus_solve::{check_derivatives, AutoSolver, CheckOptions, SolverOptions};
 
 const ARM_WITH_SHAPES: &str = r#"
@@ -89,7 +89,7 @@ fn the_forearm_keeps_its_margin_from_the_obstacle() {
         let mut worst = f64::INFINITY;
         for q in &o.trajectory.q {
             motus_model::dynamics::forward_kinematics(&model, &mut data, q);
-            let s = motus_ocp::collision::link_shape(&data, link, &model.links[link].shapes[shape]);
+            let s = motus_ocp::geometry::link_shape(&data, link, &model.links[link].shapes[shape]);
             worst = worst.min(shape_distance(&s, &obstacle.world()));
         }
         assert!(
@@ -101,7 +101,7 @@ fn the_forearm_keeps_its_margin_from_the_obstacle() {
 
 #[test]
 fn collision_rows_have_exact_derivatives() {
-    let mut nlp = Transcription::new(task("di", "bspline")).unwrap();
+    let mut nlp = motus_ocp::transcribe(task("di", "bspline")).unwrap().0;
     let x: Vec<f64> = nlp
         .initial_guess()
         .iter()

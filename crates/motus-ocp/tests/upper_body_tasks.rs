@@ -3,8 +3,9 @@
 
 use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::Model;
-use motus_ocp::ad::{LocalFunction, Scratch};
-use motus_ocp::collision::{CollisionBlock, CollisionCheck};
+use motus_ocp::blocks::ad::{LocalFunction, Scratch};
+use motus_ocp::blocks::collision::CollisionBlock;
+use motus_ocp::geometry::CollisionCheck;
 use motus_ocp::{load_task, solve_task, Outcome, Problem};
 use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
@@ -79,19 +80,17 @@ fn assert_limits_hold(model: &Model, o: &Outcome, q_tolerance: f64) {
 /// The smallest clearance to the task's obstacles over the sampled motion, m.
 fn obstacle_clearance(p: &Problem, o: &Outcome) -> f64 {
     let model = &p.model;
-    let n = model.dof();
     let block = CollisionBlock {
-        problem: Arc::new(p.clone()),
-        q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
-        inputs: n,
-        pairs: p
+        model: Arc::clone(model),
+        checks: p
             .collisions
             .iter()
             .filter(|c| matches!(c, CollisionCheck::LinkObstacle { .. }))
             .cloned()
             .collect(),
+        map: None,
     };
-    assert!(!block.pairs.is_empty());
+    assert!(!block.checks.is_empty());
     let mut sc = Scratch::<f64>::new(model);
     let mut out = vec![0.0; block.outputs()];
     let mut least = f64::INFINITY;

@@ -8,6 +8,7 @@ use crate::discretization::DiscretizationKind;
 use motus_model::{resolve_model, ExternalForce, Model, ModelError};
 use serde::Deserialize;
 use std::path::Path;
+use std::sync::Arc;
 
 /// A task file that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -483,7 +484,7 @@ pub struct TaskSpec {
     pub loads: Vec<LoadSpec>,
     /// Obstacles (world frame) the model's collision shapes must stay clear of.
     #[serde(default)]
-    pub obstacles: Vec<crate::collision::Obstacle>,
+    pub obstacles: Vec<crate::geometry::Obstacle>,
     #[serde(default)]
     pub method: MethodSpec,
 }
@@ -541,7 +542,7 @@ pub struct ResolvedPointBound {
 /// The validated optimal control problem.
 #[derive(Debug, Clone)]
 pub struct Problem {
-    pub model: Model,
+    pub model: Arc<Model>,
     pub time: FinalTime,
     pub q0: Vec<f64>,
     pub qd0: Vec<f64>,
@@ -558,7 +559,7 @@ pub struct Problem {
     pub point_bounds: Vec<ResolvedPointBound>,
     pub loads: Vec<ExternalForce>,
     /// Clearances to keep at every evaluation point (obstacles and self-collision pairs).
-    pub collisions: Vec<crate::collision::CollisionCheck>,
+    pub collisions: Vec<crate::geometry::CollisionCheck>,
     pub collision_margin: f64,
     pub method: MethodSpec,
     /// Heights of the link COMs at q0, for eq. (12).
@@ -902,7 +903,7 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
     if !c.self_collision {
         collision_model.self_collision.clear();
     }
-    let collisions = crate::collision::collision_checks(&collision_model, &spec.obstacles);
+    let collisions = crate::geometry::collision_checks(&collision_model, &spec.obstacles);
 
     if spec.objective.is_empty() {
         return Err(ck.err("objective", "needs at least one term"));
@@ -1055,7 +1056,7 @@ pub fn build_problem(spec: &TaskSpec, file: &str, base: &Path) -> Result<Problem
         ));
     }
     Ok(Problem {
-        model,
+        model: Arc::new(model),
         time,
         q0,
         qd0,

@@ -1,69 +1,111 @@
-//! Closed-form derivatives of the kinematic blocks ([`CollisionBlock`] clearances and
-//! [`TargetBlock`] end-effector targets) over the joint values q.
-//!
-//! Every output is a function of a few world points fixed on links,
-//! `y_r = f_r(x_1(q), ..., x_P(q))`, so by the chain rule
-//!
-//! ```text
-//! dy_r/dq          = sum_k (df_r/dx_k) J_k
-//! d^2 (w . y)/dq^2 = sum_{k,l} J_k^T (d^2 (w . f)/dx_k dx_l) J_l + sum_k d^2 (g_k . x_k)/dq^2,
-//!                    g_k = d (w . f)/dx_k
-//! ```
-//!
-//! with J_k the point Jacobians ([`point_jacobian`]) and the last term in closed form
-//! ([`point_weighted_hessian_add`]). The derivatives of f over the (at most 12) point
-//! coordinates of a check between spheres and capsules are closed-form too, by the
-//! envelope theorem over the closest pair ([`core_distance_derivatives`]); checks
-//! against boxes use forward-mode AD ([`crate::ad`]). A target is `f = x - target`,
-//! whose second derivative vanishes. Forward kinematics thus
-//! runs once, on f64, instead of once per Hessian entry on hyper-dual numbers: on the
-//! 30-DOF reach that was 465 kinematics passes per evaluation point. The generic
-//! [`LocalFunction`] implementations of the blocks stay as the reference.
+//! Clearances between collision shapes at one posture (obstacles and self-collision
+//! pairs), with closed-form derivatives over q: the distance's derivatives over the
+//! few point coordinates it depends on (closed form between spheres and capsules, AD
+//! against boxes), chained through the point Jacobians and the closed-form point
+//! Hessian (see [`super::kinematic`]).
 
-use crate::ad::{jacobian, weighted_hessian, AdBuffers, LocalFunction, Scratch, D1, D2};
-use crate::blocks::TargetBlock;
-use crate::collision::{
-    point_segment_closest, segment_segment_closest, shape_distance, smooth_length, CollisionBlock,
+use super::ad::{jacobian, weighted_hessian, LocalFunction, Scratch, D1, D2};
+use super::kinematic::{add_packed, packed, KinematicScratch, KinematicWork, MAX_POINTS};
+use super::{Block, Derivatives, InputMap, Workspace};
+use crate::geometry::{
+    link_shape, point_segment_closest, segment_segment_closest, shape_distance, smooth_length,
     CollisionCheck, WorldShape, ZERO_LENGTH_SQ,
 };
 use motus_model::derivatives::point_weighted_hessian_add;
 use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
 use motus_model::spatial::{Real, V3};
-use motus_model::{Data, Model, Shape};
+use motus_model::{Model, Shape};
+use std::sync::Arc;
 
-/// Most shape points one check depends on: two capsules.
-const MAX_POINTS: usize = 4;
-
-/// Scratch space of the closed-form path, one per transcription.
-pub struct KinematicWork {
-    data: Data<f64>,
-    /// Point Jacobians of one check (or of the targets), 3 x n each, row-major.
-    jac: Vec<f64>,
-    /// World coordinates of the check's points.
-    coords: Vec<f64>,
-    /// df/dx of one check, and its packed Hessian.
-    grad: Vec<f64>,
-    hess: Vec<f64>,
-    /// D J of one check, (3 points) x n.
-    dj: Vec<f64>,
-    /// The n x n Hessian over q, full.
-    hq: Vec<f64>,
-    ad: AdBuffers,
+/// The clearances at one posture: one output per check, the signed distance
+/// [`shape_distance`] (m) between its two shapes (the transcription bounds it below by
+/// a margin). The function is of q; `map` gives q over the block's variables.
+#[derive(Debug, Clone)]
+pub struct CollisionBlock {
+    pub model: Arc<Model>,
+    pub checks: Vec<CollisionCheck>,
+    pub map: Option<InputMap>,
 }
 
-impl KinematicWork {
-    pub fn new(model: &Model) -> Self {
-        let n = model.dof();
-        Self {
-            data: Data::new(model),
-            jac: vec![0.0; 3 * n * MAX_POINTS],
-            coords: Vec::with_capacity(3 * MAX_POINTS),
-            grad: Vec::with_capacity(3 * MAX_POINTS),
-            hess: Vec::with_capacity(78),
-            dj: vec![0.0; 3 * n * MAX_POINTS],
-            hq: vec![0.0; n * n],
-            ad: AdBuffers::default(),
+impl LocalFunction for CollisionBlock {
+    fn inputs(&self) -> usize {
+        self.model.dof()
+    }
+    fn outputs(&self) -> usize {
+        self.checks.len()
+    }
+    fn eval<S: Real>(&self, q: &[S], out: &mut [S], sc: &mut Scratch<S>) {
+        let model = &*self.model;
+        forward_kinematics(model, &mut sc.data, q);
+        let shape =
+            |link: usize, k: usize| link_shape(&sc.data, link, &model.links[link].shapes[k]);
+        for (o, check) in out.iter_mut().zip(&self.checks) {
+            *o = match check {
+                CollisionCheck::LinkObstacle {
+                    link,
+                    shape: k,
+                    obstacle,
+                } => shape_distance(&shape(*link, *k), &obstacle.world()),
+                CollisionCheck::SelfPair {
+                    link_a,
+                    shape_a,
+                    link_b,
+                    shape_b,
+                } => shape_distance(&shape(*link_a, *shape_a), &shape(*link_b, *shape_b)),
+            };
         }
+    }
+}
+
+impl Block for CollisionBlock {
+    fn variables(&self) -> usize {
+        self.map.as_ref().map_or(self.model.dof(), |m| m.variables)
+    }
+    fn outputs(&self) -> usize {
+        self.checks.len()
+    }
+
+    fn derivatives(&self) -> Derivatives {
+        Derivatives::ClosedForm
+    }
+
+    fn values(&self, x: &[f64], values: &mut [f64], work: &mut Workspace) {
+        let sc = work.get::<KinematicScratch>();
+        let q = q_of(self.map.as_ref(), x, &mut sc.q);
+        self.eval(q, values, &mut sc.s0);
+    }
+
+    fn jacobian(&self, x: &[f64], values: &mut [f64], jac: &mut [f64], work: &mut Workspace) {
+        let sc = work.get::<KinematicScratch>();
+        match &self.map {
+            Some(map) => {
+                sc.jacobian_through(map, x, self.checks.len(), values, jac, |q, v, j, kw, s1| {
+                    self.jacobian_closed_form(q, v, j, kw, s1)
+                })
+            }
+            None => self.jacobian_closed_form(x, values, jac, &mut sc.kw, &mut sc.s1),
+        }
+    }
+
+    fn hessian(&self, x: &[f64], weights: &[f64], hess: &mut [f64], work: &mut Workspace) {
+        let sc = work.get::<KinematicScratch>();
+        match &self.map {
+            Some(map) => sc.hessian_through(map, x, hess, |q, h, kw, s1, s2| {
+                self.hessian_closed_form(q, weights, h, kw, s1, s2)
+            }),
+            None => self.hessian_closed_form(x, weights, hess, &mut sc.kw, &mut sc.s1, &mut sc.s2),
+        }
+    }
+}
+
+/// The joint positions of a kinematic block: x itself, or A x through its map.
+pub(super) fn q_of<'a>(map: Option<&InputMap>, x: &'a [f64], q: &'a mut Vec<f64>) -> &'a [f64] {
+    match map {
+        Some(map) => {
+            map.apply(x, q);
+            q
+        }
+        None => x,
     }
 }
 
@@ -375,11 +417,6 @@ fn row_of(c: usize, n: usize) -> usize {
     (c / 3) * 3 * n + (c % 3) * n
 }
 
-/// Packed lower-triangle index of (i, j), i >= j.
-fn packed(i: usize, j: usize) -> usize {
-    i * (i + 1) / 2 + j
-}
-
 impl CollisionBlock {
     /// The points of one check (into `points`), their world coordinates (into
     /// `kw.coords`) and Jacobians (into `kw.jac`); returns how many. Needs forward
@@ -390,7 +427,7 @@ impl CollisionBlock {
         kw: &mut KinematicWork,
         points: &mut [(usize, [f64; 3]); MAX_POINTS],
     ) -> usize {
-        let model = &self.problem.model;
+        let model = &*self.model;
         let n = model.dof();
         let count = check_points(model, check, points);
         kw.coords.clear();
@@ -417,11 +454,11 @@ impl CollisionBlock {
         kw: &mut KinematicWork,
         scratch: &mut Scratch<D1>,
     ) {
-        let model = &self.problem.model;
+        let model = &*self.model;
         let n = model.dof();
         forward_kinematics(model, &mut kw.data, q);
         let mut points = [(0, [0.0; 3]); MAX_POINTS];
-        for (r, check) in self.pairs.iter().enumerate() {
+        for (r, check) in self.checks.iter().enumerate() {
             let count = self.prepare(check, kw, &mut points);
             let f = CheckDistance {
                 model,
@@ -461,12 +498,12 @@ impl CollisionBlock {
         s1: &mut Scratch<D1>,
         s2: &mut Scratch<D2>,
     ) {
-        let model = &self.problem.model;
+        let model = &*self.model;
         let n = model.dof();
         forward_kinematics(model, &mut kw.data, q);
         kw.hq.iter_mut().for_each(|v| *v = 0.0);
         let mut points = [(0, [0.0; 3]); MAX_POINTS];
-        for (check, &w) in self.pairs.iter().zip(weights) {
+        for (check, &w) in self.checks.iter().zip(weights) {
             if w == 0.0 {
                 continue;
             }
@@ -527,111 +564,10 @@ impl CollisionBlock {
     }
 }
 
-/// Adds the lower triangle of a full symmetric n x n matrix into a packed one.
-fn add_packed(full: &[f64], n: usize, packed_out: &mut [f64]) {
-    for i in 0..n {
-        for j in 0..=i {
-            packed_out[packed(i, j)] += full[i * n + j];
-        }
-    }
-}
-
-impl TargetBlock {
-    /// Values and Jacobian (3 rows per target, x n) at q, in closed form.
-    pub fn jacobian_closed_form(
-        &self,
-        q: &[f64],
-        values: &mut [f64],
-        jac: &mut [f64],
-        kw: &mut KinematicWork,
-    ) {
-        let model = &self.problem.model;
-        let n = model.dof();
-        forward_kinematics(model, &mut kw.data, q);
-        for (k, (point, target)) in self.problem.final_points.iter().enumerate() {
-            let pt = &model.points[*point];
-            let x = point_position(&kw.data, pt.link, &pt.position);
-            for a in 0..3 {
-                values[3 * k + a] = x.0[a] - target[a];
-            }
-            point_jacobian(
-                model,
-                &kw.data,
-                pt.link,
-                &pt.position,
-                &mut jac[3 * n * k..3 * n * (k + 1)],
-            );
-        }
-    }
-
-    /// Adds the Hessian of `sum_r weights[r] y_r` over q into `hess` (packed lower
-    /// triangle), in closed form.
-    pub fn hessian_closed_form(
-        &self,
-        q: &[f64],
-        weights: &[f64],
-        hess: &mut [f64],
-        kw: &mut KinematicWork,
-    ) {
-        let model = &self.problem.model;
-        let points = self
-            .problem
-            .final_points
-            .iter()
-            .enumerate()
-            .map(|(k, (point, _))| {
-                let pt = &model.points[*point];
-                let g = [weights[3 * k], weights[3 * k + 1], weights[3 * k + 2]];
-                (pt.link, pt.position, g)
-            });
-        add_point_hessians(model, q, points, hess, kw);
-    }
-}
-
-/// Adds the Hessian over q of sum_r weights[r] x_r into `hess` (packed lower
-/// triangle), each x_r the world coordinate `axis` of the point `position` fixed on
-/// `link`: the rows of the inverse-kinematics posture ([`crate::guess`]).
-pub fn point_rows_hessian(
-    model: &Model,
-    rows: &[(usize, [f64; 3], usize)],
-    q: &[f64],
-    weights: &[f64],
-    hess: &mut [f64],
-    kw: &mut KinematicWork,
-) {
-    let points = rows
-        .iter()
-        .zip(weights)
-        .map(|(&(link, position, axis), &w)| {
-            let mut g = [0.0; 3];
-            g[axis] = w;
-            (link, position, g)
-        });
-    add_point_hessians(model, q, points, hess, kw);
-}
-
-/// Adds sum_k d^2 (g_k . x_k)/dq^2 over points x_k (link, position in its frame) into
-/// `hess` (packed lower triangle).
-fn add_point_hessians(
-    model: &Model,
-    q: &[f64],
-    points: impl Iterator<Item = (usize, [f64; 3], [f64; 3])>,
-    hess: &mut [f64],
-    kw: &mut KinematicWork,
-) {
-    forward_kinematics(model, &mut kw.data, q);
-    kw.hq.iter_mut().for_each(|v| *v = 0.0);
-    for (link, position, g) in points {
-        if g != [0.0; 3] {
-            point_weighted_hessian_add(model, &kw.data, link, &position, &g, &mut kw.hq);
-        }
-    }
-    add_packed(&kw.hq, model.dof(), hess);
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::blocks::ad::AdBuffers;
 
     /// The distance of two cores with zero radii, for the AD reference.
     struct CoreFunction {

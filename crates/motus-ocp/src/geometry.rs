@@ -38,14 +38,10 @@
 //!   minimum over the 24 edges of either box against the other box: exact when the boxes
 //!   are apart, negative (but not the penetration depth) when they overlap.
 
-use crate::ad::{LocalFunction, Scratch};
-use crate::blocks::LocalForm;
-use crate::task::Problem;
-use motus_model::dynamics::{forward_kinematics, point_position};
+use motus_model::dynamics::point_position;
 use motus_model::spatial::{Real, M3, V3};
 use motus_model::{Data, Model, Shape};
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// `eps` of the smoothed length `sqrt(|v|^2 + eps^2)`, m.
 pub const SMOOTHING: f64 = 1e-6;
@@ -532,49 +528,4 @@ pub fn collision_checks(model: &Model, obstacles: &[Obstacle]) -> Vec<CollisionC
         }
     }
     checks
-}
-
-/// Clearances at one posture: `q_j = sum_i c_ji x[i]` over the local forms, forward
-/// kinematics, and one output per check, the signed distance [`shape_distance`] (m)
-/// between the two shapes (the transcription bounds it below by a margin).
-#[derive(Debug, Clone)]
-pub struct CollisionBlock {
-    pub problem: Arc<Problem>,
-    /// One form per joint.
-    pub q: Vec<LocalForm>,
-    pub inputs: usize,
-    pub pairs: Vec<CollisionCheck>,
-}
-
-impl LocalFunction for CollisionBlock {
-    fn inputs(&self) -> usize {
-        self.inputs
-    }
-    fn outputs(&self) -> usize {
-        self.pairs.len()
-    }
-    fn eval<S: Real>(&self, x: &[S], out: &mut [S], sc: &mut Scratch<S>) {
-        let model = &self.problem.model;
-        for (qj, form) in sc.q.iter_mut().zip(&self.q) {
-            *qj = form.iter().fold(S::zero(), |v, &(i, a)| v + x[i] * a);
-        }
-        forward_kinematics(model, &mut sc.data, &sc.q);
-        let shape =
-            |link: usize, k: usize| link_shape(&sc.data, link, &model.links[link].shapes[k]);
-        for (o, check) in out.iter_mut().zip(&self.pairs) {
-            *o = match check {
-                CollisionCheck::LinkObstacle {
-                    link,
-                    shape: k,
-                    obstacle,
-                } => shape_distance(&shape(*link, *k), &obstacle.world()),
-                CollisionCheck::SelfPair {
-                    link_a,
-                    shape_a,
-                    link_b,
-                    shape_b,
-                } => shape_distance(&shape(*link_a, *shape_a), &shape(*link_b, *shape_b)),
-            };
-        }
-    }
 }

@@ -93,7 +93,7 @@ impl LinearForm {
 }
 
 /// A joint profile: `profile(s, q, dq)` writes q(s) and dq/ds for every joint.
-pub type Profile<'a> = dyn Fn(f64, &mut [f64], &mut [f64]) + 'a;
+pub type ProfileFn<'a> = dyn Fn(f64, &mut [f64], &mut [f64]) + 'a;
 
 /// q, q', q'' of every joint at one normalized time.
 #[derive(Debug, Clone, PartialEq)]
@@ -268,7 +268,7 @@ impl Discretization {
 
     /// State variables reproducing a given profile: `profile(s, q, dq)` fills q(s) and
     /// dq/ds (per joint). Exact for linear profiles.
-    pub fn fit(&self, profile: &Profile) -> Vec<f64> {
+    pub fn fit(&self, profile: &ProfileFn) -> Vec<f64> {
         let n = self.dof;
         let mut x = vec![0.0; self.state_variables];
         let mut q = vec![0.0; n];

@@ -19,74 +19,14 @@
 //! ([`auto_coarse_meshes`]) and solves the fine mesh cold where a state constraint is
 //! active at the coarse optimum.
 
-use crate::collision::CollisionCheck;
+use super::{solve_transcription, Outcome, SolveError, Stage};
 use crate::discretization::DiscretizationKind;
+use crate::geometry::CollisionCheck;
+use crate::strategy::guess::{default_profile, GuessError};
 use crate::task::{Continuation, Formulation, Problem};
-use crate::transcription::{Transcription, TranscriptionError};
-use motus_model::dynamics::{forward_dynamics, inverse_dynamics};
-use motus_model::Data;
-use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions, WarmStart};
-
-/// A trajectory sampled at increasing times, arrays indexed [sample][joint].
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Samples {
-    pub time: Vec<f64>,
-    pub q: Vec<Vec<f64>>,
-    pub qd: Vec<Vec<f64>>,
-    pub qdd: Vec<Vec<f64>>,
-    pub tau: Vec<Vec<f64>>,
-}
-
-/// The result of one solve.
-#[derive(Debug, Clone)]
-pub struct Outcome {
-    pub solution: Solution,
-    pub final_time: f64,
-    pub trajectory: Samples,
-    /// (term name, weight, unweighted value)
-    pub objective_terms: Vec<(String, f64, f64)>,
-    pub variables: usize,
-    pub constraints: usize,
-    pub jacobian_nonzeros: usize,
-    pub exact_hessian: bool,
-    /// Every stage of a continuation, the final one last (empty for a single solve).
-    pub stages: Vec<Stage>,
-    /// Why the default guess of the first solve is not the IK one `guess = "auto"`
-    /// asked for, if so.
-    pub guess_fallback: Option<crate::guess::GuessError>,
-}
-
-/// One stage of a continuation.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Stage {
-    pub intervals: usize,
-    /// Whether the stage had the task's obstacles (see `method.obstacle_continuation`).
-    pub obstacles: bool,
-    /// Whether it started from the previous stage's solution (else from the guess).
-    pub from_previous: bool,
-    pub status: SolveStatus,
-    pub iterations: usize,
-    pub solve_seconds: f64,
-}
-
-impl Outcome {
-    /// Iterations of all stages (of the solve when there are none).
-    pub fn total_iterations(&self) -> usize {
-        if self.stages.is_empty() {
-            self.solution.iterations
-        } else {
-            self.stages.iter().map(|s| s.iterations).sum()
-        }
-    }
-    /// Solver time of all stages, s.
-    pub fn total_seconds(&self) -> f64 {
-        if self.stages.is_empty() {
-            self.solution.solve_seconds
-        } else {
-            self.stages.iter().map(|s| s.solve_seconds).sum()
-        }
-    }
-}
+use crate::trajectory::{Profile, Samples, Start};
+use crate::transcription::Transcription;
+use motus_solve::{IterationInfo, NlpSolver, SolveStatus, SolverOptions, WarmStart};
 
 /// `Continuation::Auto` applies from this many final intervals on.
 const AUTO_MIN_INTERVALS: usize = 200;
@@ -157,7 +97,7 @@ pub fn solve_task(
     options: &SolverOptions,
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Outcome, Transcription), TranscriptionError> {
+) -> Result<(Outcome, Transcription), SolveError> {
     let auto_meshes = auto_coarse_meshes(&problem, start.is_some());
     let auto = !auto_meshes.is_empty();
     let coarse = if auto {
@@ -180,6 +120,7 @@ pub fn solve_task(
         observer,
         started: std::time::Instant::now(),
         stages: Vec::new(),
+        profiles: [None, None],
         first_fallback: None,
         several: meshes.len() > 1,
     };
@@ -266,28 +207,41 @@ struct Stager<'a, 'o> {
     observer: &'o mut dyn FnMut(&IterationInfo),
     started: std::time::Instant,
     stages: Vec<Stage>,
+    /// The default profile of the stages without and with the obstacles, computed the
+    /// first time a stage starts cold (the IK posture depends on the obstacles only).
+    profiles: [Option<Profile>; 2],
     /// Why the first stage's default guess is not the IK one, if so.
-    first_fallback: Option<crate::guess::GuessError>,
+    first_fallback: Option<GuessError>,
     /// Whether the task has more than one stage (then `stages` is reported).
     several: bool,
 }
 
 impl Stager<'_, '_> {
     /// One stage on `intervals`, from `previous`'s trajectory (else the default
-    /// guess) and, with `warm`, from its solution's multipliers.
+    /// profile) and, with `warm`, from its solution's multipliers.
     fn run(
         &mut self,
         intervals: usize,
         obstacles: bool,
         previous: Option<&Samples>,
         warm: Option<(&Transcription, &WarmStart)>,
-    ) -> Result<(Outcome, Transcription), TranscriptionError> {
-        let p = stage_problem(self.problem, intervals, obstacles, previous.is_some());
-        let mut nlp = Transcription::new(p)?;
-        if let Some(prev) = previous {
-            let x = crate::guess::warm_start(&nlp, prev)?;
-            nlp.set_initial_point(&x);
-        }
+    ) -> Result<(Outcome, Transcription), SolveError> {
+        let p = stage_problem(self.problem, intervals, obstacles);
+        let nlp = match previous {
+            Some(prev) => Transcription::new(p, Start::Trajectory(prev))?,
+            None => {
+                let slot = usize::from(obstacles);
+                if self.profiles[slot].is_none() {
+                    let (profile, fallback) = default_profile(&p, p.method.solver.solver())?;
+                    if self.stages.is_empty() {
+                        self.first_fallback = fallback;
+                    }
+                    self.profiles[slot] = Some(profile);
+                }
+                let profile = self.profiles[slot].as_ref().expect("made above");
+                Transcription::new(p, Start::Profile(profile))?
+            }
+        };
         let mut opts = self.options.clone();
         if let Some((from, multipliers)) = warm {
             opts.warm_start = nlp.multipliers_from(from, multipliers);
@@ -297,9 +251,6 @@ impl Stager<'_, '_> {
             opts.max_seconds = Some((limit - self.started.elapsed().as_secs_f64()).max(1e-3));
         }
         let (outcome, nlp) = solve_transcription(nlp, self.solver, &opts, self.observer);
-        if self.stages.is_empty() {
-            self.first_fallback = outcome.guess_fallback.clone();
-        }
         self.stages.push(Stage {
             intervals,
             obstacles,
@@ -330,7 +281,7 @@ fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
     };
     let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
     let t_final = nlp.final_time(x);
-    let central = d.kind == crate::discretization::DiscretizationKind::CentralDifference;
+    let central = d.kind == DiscretizationKind::CentralDifference;
     let (mut dq, mut ddq) = (vec![0.0; d.dof], vec![0.0; d.dof]);
     for ((t, q), qd) in samples.time.iter().zip(&mut samples.q).zip(&mut samples.qd) {
         let s = t / t_final;
@@ -348,8 +299,8 @@ fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
 
 /// The problem of one continuation stage: `intervals` intervals, the file's B-spline
 /// control points where they fit that mesh (else its default), the obstacles or not,
-/// no further stages, and no IK guess when a warm start replaces it anyway.
-fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool, warm: bool) -> Problem {
+/// no further stages.
+fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool) -> Problem {
     let mut p = problem.clone();
     p.method.continuation = Continuation::Meshes(Vec::new());
     if !obstacles {
@@ -362,173 +313,5 @@ fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool, warm: boo
             p.method.control_points = None;
         }
     }
-    if warm {
-        p.method.guess = crate::task::GuessChoice::Linear;
-    }
     p
-}
-
-/// Builds the NLP, solves it once on `method.intervals` (ignoring
-/// `method.continuation`, see [`solve_task`]) and reconstructs the trajectory.
-pub fn solve_problem(
-    problem: Problem,
-    solver: &dyn NlpSolver,
-    options: &SolverOptions,
-    initial: Option<&[f64]>,
-    observer: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Outcome, Transcription), TranscriptionError> {
-    let mut nlp = Transcription::new(problem)?;
-    if let Some(x) = initial {
-        if x.len() == nlp.variables() {
-            nlp.set_initial_point(x);
-        }
-    }
-    Ok(solve_transcription(nlp, solver, options, observer))
-}
-
-fn solve_transcription(
-    mut nlp: Transcription,
-    solver: &dyn NlpSolver,
-    options: &SolverOptions,
-    observer: &mut dyn FnMut(&IterationInfo),
-) -> (Outcome, Transcription) {
-    let mut options = options.clone();
-    if !nlp.has_exact_hessian() {
-        options.hessian = motus_solve::HessianMode::Lbfgs;
-    }
-    let solution = solver.solve(&mut nlp, &options, observer);
-    let outcome = outcome_of(&mut nlp, solution);
-    (outcome, nlp)
-}
-
-/// Packs a solution with its reconstructed trajectory.
-pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
-    let dims = nlp.dims();
-    let x = solution.x.clone();
-    let final_time = nlp.final_time(&x);
-    let samples_count = (10 * nlp.problem.method.intervals + 1).clamp(101, 2001);
-    let trajectory = reconstruct(nlp, &x, samples_count);
-    let objective_terms = nlp.objective_terms(&x);
-    Outcome {
-        solution,
-        final_time,
-        trajectory,
-        objective_terms,
-        variables: dims.variables,
-        constraints: dims.constraints,
-        jacobian_nonzeros: dims.jacobian_nonzeros,
-        exact_hessian: nlp.has_exact_hessian(),
-        stages: Vec::new(),
-        guess_fallback: nlp.guess_fallback().cloned(),
-    }
-}
-
-/// Samples the continuous trajectory of a solution vector at `count` uniform times.
-pub fn reconstruct(nlp: &Transcription, x: &[f64], count: usize) -> Samples {
-    let p: &Problem = &nlp.problem;
-    let n = p.model.dof();
-    let t_final = nlp.final_time(x);
-    let mut out = Samples::default();
-    let mut data = Data::<f64>::new(&p.model);
-    let s_of = |k: usize| k as f64 / (count - 1) as f64;
-    match (&nlp.discretization, nlp.shooting_block()) {
-        (Some(d), _) => {
-            let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
-            let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-            // Torque variables of direct collocation, at the evaluation points (sorted in s).
-            let tau_vars = nlp.tau_variables(x);
-            for k in 0..count {
-                let s = s_of(k);
-                d.sample(xs, s, &mut q, &mut dq, &mut ddq);
-                let qd: Vec<f64> = dq.iter().map(|v| v / t_final).collect();
-                let qdd: Vec<f64> = ddq.iter().map(|v| v / (t_final * t_final)).collect();
-                let tau = if nlp.formulation == Formulation::DirectCollocation {
-                    interpolate_points(d.points.iter().map(|p| p.s), tau_vars, n, s)
-                } else {
-                    inverse_dynamics(&p.model, &mut data, &q, &qd, &qdd, &p.loads).to_vec()
-                };
-                out.time.push(s * t_final);
-                out.q.push(q.clone());
-                out.qd.push(qd);
-                out.qdd.push(qdd);
-                out.tau.push(tau);
-            }
-        }
-        (None, Some(shoot)) => {
-            // Integrate with a fine step and record the states at the sample times.
-            let nint = shoot.intervals;
-            let tau_vars = nlp.tau_variables(x);
-            let node_s: Vec<f64> = (0..=nint).map(|i| i as f64 / nint as f64).collect();
-            let steps = (count - 1) * 8;
-            let dt = t_final / steps as f64;
-            let mut q = p.q0.clone();
-            let mut qd = p.qd0.clone();
-            let tau_at = |s: f64| interpolate_points(node_s.iter().copied(), tau_vars, n, s);
-            let accel = |q: &[f64], qd: &[f64], s: f64, data: &mut Data<f64>| -> Vec<f64> {
-                let tau = tau_at(s);
-                forward_dynamics(&p.model, data, q, qd, &tau, &p.loads)
-                    .map(|a| a.to_vec())
-                    .unwrap_or_else(|_| vec![f64::NAN; n])
-            };
-            for step in 0..=steps {
-                let s = step as f64 / steps as f64;
-                if step % 8 == 0 {
-                    let qdd = accel(&q, &qd, s, &mut data);
-                    out.time.push(s * t_final);
-                    out.q.push(q.clone());
-                    out.qd.push(qd.clone());
-                    out.qdd.push(qdd);
-                    out.tau.push(tau_at(s));
-                }
-                if step == steps {
-                    break;
-                }
-                let ds = 1.0 / steps as f64;
-                let k1v = qd.clone();
-                let k1a = accel(&q, &qd, s, &mut data);
-                let mid = |base: &[f64], k: &[f64], h: f64| -> Vec<f64> {
-                    base.iter().zip(k).map(|(b, k)| b + h * dt * k).collect()
-                };
-                let (q2, qd2) = (mid(&q, &k1v, 0.5), mid(&qd, &k1a, 0.5));
-                let k2a = accel(&q2, &qd2, s + 0.5 * ds, &mut data);
-                let (q3, qd3) = (mid(&q, &qd2, 0.5), mid(&qd, &k2a, 0.5));
-                let k3a = accel(&q3, &qd3, s + 0.5 * ds, &mut data);
-                let (q4, qd4) = (mid(&q, &qd3, 1.0), mid(&qd, &k3a, 1.0));
-                let k4a = accel(&q4, &qd4, s + ds, &mut data);
-                for j in 0..n {
-                    q[j] += dt / 6.0 * (k1v[j] + 2.0 * qd2[j] + 2.0 * qd3[j] + qd4[j]);
-                    qd[j] += dt / 6.0 * (k1a[j] + 2.0 * k2a[j] + 2.0 * k3a[j] + k4a[j]);
-                }
-            }
-        }
-        (None, None) => {}
-    }
-    out
-}
-
-/// Linear interpolation in s of per-point vectors stored point-major in `values`.
-fn interpolate_points(
-    points: impl Iterator<Item = f64>,
-    values: &[f64],
-    n: usize,
-    s: f64,
-) -> Vec<f64> {
-    let ps: Vec<f64> = points.collect();
-    let m = ps.len();
-    if m == 0 {
-        return vec![0.0; n];
-    }
-    let k = ps.partition_point(|&x| x <= s).clamp(1, m.max(2) - 1);
-    if m == 1 {
-        return values[..n].to_vec();
-    }
-    let (a, b) = (ps[k - 1], ps[k]);
-    let u = if b > a {
-        ((s - a) / (b - a)).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (0..n)
-        .map(|j| (1.0 - u) * values[(k - 1) * n + j] + u * values[k * n + j])
-        .collect()
 }

@@ -1,5 +1,6 @@
-//! Initial guesses: the inverse-kinematics posture at the final targets, the default
-//! joint profile, and warm starts from a previous trajectory.
+//! Initial guesses: the inverse-kinematics posture at the final targets and the
+//! default joint profile that ends there ([`crate::trajectory::Profile`]), computed
+//! once per task by the solve driver and handed to each stage that starts cold.
 //!
 //! * Inverse kinematics ([`ik_posture`]), a static NLP in q solved by the solver
 //!   the task names (`method.solver`) for the optimal control problem:
@@ -14,24 +15,17 @@
 //!   short as possible; dividing by the range makes radians and metres comparable.
 //!   Jacobian rows of points from the analytic point Jacobians, of clearances by
 //!   forward-mode AD; the Hessian of the Lagrangian by AD ([`crate::ad`]).
-//! * The default profile ([`default_profile`]): q(s) = q0 + b(s) (q1 - q0) with q1 the
-//!   IK posture and b(s) = 10 s^3 - 15 s^4 + 6 s^5, the minimum-jerk rest-to-rest
-//!   blend (Flash & Hogan 1985), when the task starts at rest and ends at rest or free;
-//!   b(s) = s otherwise, and for tasks with `final.q` (q1 = final.q) or no targets.
-//!   `guess = "auto"` (the default) falls back to q1 = q0 when the IK fails.
-//! * Warm start ([`warm_start`]): a sampled trajectory, mapped to normalized time
-//!   s = t / T, is fitted by the new discretization (any formulation, mesh or final
-//!   time); direct-collocation torques by inverse dynamics of the fitted profile,
-//!   shooting torques interpolated from the samples.
+//! * The default profile ([`default_profile`]): from q0 to the IK posture (minimum-jerk
+//!   when the task starts at rest and ends at rest or free), to `final.q`, or q0
+//!   throughout; `guess = "auto"` (the default) falls back to q0 when the IK fails.
 
-use crate::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
-use crate::collision::CollisionBlock;
-use crate::kinematic::{point_rows_hessian, KinematicWork};
-use crate::solve::Samples;
-use crate::task::{FinalTime, Formulation, GuessChoice, Problem};
-use crate::transcription::Transcription;
+use crate::blocks::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
+use crate::blocks::collision::CollisionBlock;
+use crate::blocks::kinematic::{point_rows_hessian, KinematicWork};
+use crate::task::{GuessChoice, Problem};
+use crate::trajectory::Profile;
 use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
-use motus_model::{Data, Real};
+use motus_model::{Data, Model, Real};
 use motus_solve::{EvalError, HessianMode, Nlp, NlpDims, NlpSolver, SolverOptions};
 use std::sync::Arc;
 
@@ -51,8 +45,6 @@ pub enum GuessError {
         miss: f64,
         violation: f64,
     },
-    #[error("warm start: {0}")]
-    Samples(String),
 }
 
 /// Tolerance on the target distance of an accepted IK posture, m.
@@ -111,71 +103,38 @@ pub fn target_miss(p: &Problem, q: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The default joint profile from q0 to a final posture (see the module doc).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Profile {
-    pub start: Vec<f64>,
-    pub end: Vec<f64>,
-    /// Minimum-jerk blend (else linear).
-    pub rest_to_rest: bool,
-    /// Why `guess = "auto"` fell back to the linear guess (the IK error), if it did.
-    pub fallback: Option<GuessError>,
-}
-
-impl Profile {
-    /// q(s) and dq/ds.
-    pub fn eval(&self, s: f64, q: &mut [f64], dq: &mut [f64]) {
-        let (b, db) = if self.rest_to_rest {
-            let s2 = s * s;
-            (
-                s2 * s * (10.0 - 15.0 * s + 6.0 * s2),
-                30.0 * s2 * (1.0 - 2.0 * s + s2),
-            )
-        } else {
-            (s, 1.0)
-        };
-        for j in 0..q.len() {
-            let d = self.end[j] - self.start[j];
-            q[j] = self.start[j] + b * d;
-            dq[j] = db * d;
-        }
-    }
-}
-
-/// The profile the transcription starts from when no guess is given: `guess = "auto"`
-/// falls back to the linear guess when the IK fails, `"ik"` returns the error.
-pub fn default_profile(p: &Problem) -> Result<Profile, GuessError> {
+/// The profile a cold solve starts from, and why it is not the IK one `guess = "auto"`
+/// asked for, if so: `"auto"` falls back to q0 when the IK fails, `"ik"` returns the
+/// error. `solver` solves the IK.
+pub fn default_profile(
+    p: &Problem,
+    solver: &dyn NlpSolver,
+) -> Result<(Profile, Option<GuessError>), GuessError> {
     let linear = |end: Vec<f64>| Profile {
         start: p.q0.clone(),
         end,
         rest_to_rest: false,
-        fallback: None,
     };
     if let Some(qf) = &p.q_final {
-        return Ok(linear(qf.clone()));
+        return Ok((linear(qf.clone()), None));
     }
     if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
-        return Ok(linear(p.q0.clone()));
+        return Ok((linear(p.q0.clone()), None));
     }
-    let end = match ik_posture(p, p.method.solver.solver()) {
+    let end = match ik_posture(p, solver) {
         Ok(q) => q,
         Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.
-        Err(e) => {
-            return Ok(Profile {
-                fallback: Some(e),
-                ..linear(p.q0.clone())
-            })
-        }
+        Err(e) => return Ok((linear(p.q0.clone()), Some(e))),
     };
     let at_rest = |v: &[f64]| v.iter().all(|x| *x == 0.0);
     let rest_to_rest = at_rest(&p.qd0) && p.qd_final.as_deref().is_none_or(at_rest);
-    Ok(Profile {
+    let profile = Profile {
         start: p.q0.clone(),
         end,
         rest_to_rest,
-        fallback: None,
-    })
+    };
+    Ok((profile, None))
 }
 
 /// The NLP of [`ik_posture`]: variables q, rows (targets x, y, z per point), (path
@@ -207,23 +166,23 @@ struct IkRows {
     /// (link, local position, axis) of each point row; targets first.
     points: Vec<(usize, [f64; 3], usize)>,
     collisions: CollisionBlock,
-    problem: Arc<Problem>,
+    model: Arc<Model>,
 }
 
 impl LocalFunction for IkRows {
     fn inputs(&self) -> usize {
-        self.problem.model.dof()
+        self.model.dof()
     }
     fn outputs(&self) -> usize {
-        self.points.len() + self.collisions.pairs.len()
+        self.points.len() + self.collisions.checks.len()
     }
     fn eval<S: Real>(&self, x: &[S], out: &mut [S], sc: &mut Scratch<S>) {
-        forward_kinematics(&self.problem.model, &mut sc.data, x);
+        forward_kinematics(&self.model, &mut sc.data, x);
         for (o, &(link, pos, axis)) in out.iter_mut().zip(&self.points) {
             *o = point_position(&sc.data, link, &pos).0[axis];
         }
         let np = self.points.len();
-        if !self.collisions.pairs.is_empty() {
+        if !self.collisions.checks.is_empty() {
             self.collisions.eval(x, &mut out[np..], sc);
         }
     }
@@ -232,7 +191,6 @@ impl LocalFunction for IkRows {
 impl IkNlp {
     fn new(p: &Problem) -> Self {
         let n = p.model.dof();
-        let problem = Arc::new(p.clone());
         let mut points = Vec::new();
         let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
         for &(pt, target) in &p.final_points {
@@ -254,15 +212,14 @@ impl IkNlp {
             g_upper.push(f64::INFINITY);
         }
         let collisions = CollisionBlock {
-            problem: Arc::clone(&problem),
-            q: (0..n).map(|j| vec![(j, 1.0)]).collect(),
-            inputs: n,
-            pairs: p.collisions.clone(),
+            model: Arc::clone(&p.model),
+            checks: p.collisions.clone(),
+            map: None,
         };
         let rows = IkRows {
             points,
             collisions,
-            problem,
+            model: Arc::clone(&p.model),
         };
         let m = rows.outputs();
         let jac_structure = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
@@ -365,14 +322,14 @@ impl Nlp for IkNlp {
     }
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError> {
         let n = self.n();
-        let model = &self.rows.problem.model;
+        let model = &*self.rows.model;
         forward_kinematics(model, &mut self.data, x);
         for (r, &(link, pos, axis)) in self.rows.points.iter().enumerate() {
             point_jacobian(model, &self.data, link, &pos, &mut self.point_jac);
             values[r * n..(r + 1) * n].copy_from_slice(&self.point_jac[axis * n..(axis + 1) * n]);
         }
         let np = self.rows.points.len();
-        if !self.rows.collisions.pairs.is_empty() {
+        if !self.rows.collisions.checks.is_empty() {
             jacobian(
                 &self.rows.collisions,
                 x,
@@ -394,7 +351,7 @@ impl Nlp for IkNlp {
     ) -> Result<(), EvalError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         let np = self.rows.points.len();
-        let model = &self.rows.problem.model;
+        let model = &*self.rows.model;
         point_rows_hessian(
             model,
             &self.rows.points,
@@ -403,7 +360,7 @@ impl Nlp for IkNlp {
             values,
             &mut self.kw,
         );
-        if !self.rows.collisions.pairs.is_empty() {
+        if !self.rows.collisions.checks.is_empty() {
             self.rows.collisions.hessian_closed_form(
                 x,
                 &lambda[np..],
@@ -420,144 +377,10 @@ impl Nlp for IkNlp {
     }
 }
 
-/// Checks that a trajectory can serve as a warm start for a model with `dof` joints.
-fn check_samples(prev: &Samples, dof: usize) -> Result<(), GuessError> {
-    let m = prev.time.len();
-    if m < 2 || prev.time[m - 1] <= prev.time[0] {
-        return Err(GuessError::Samples(format!(
-            "a guess needs a trajectory of at least two samples over a positive time, this one has {m} sample(s)"
-        )));
-    }
-    if prev.q.len() != m || prev.qd.len() != m {
-        return Err(GuessError::Samples(format!(
-            "{m} times but {} q and {} qd samples",
-            prev.q.len(),
-            prev.qd.len()
-        )));
-    }
-    if prev.time.windows(2).any(|w| w[1] < w[0]) {
-        return Err(GuessError::Samples(
-            "the sample times do not increase".into(),
-        ));
-    }
-    for (i, (q, qd)) in prev.q.iter().zip(&prev.qd).enumerate() {
-        if q.len() != dof || qd.len() != dof {
-            return Err(GuessError::Samples(format!(
-                "sample {i} has {} joints but the task's model has {dof}",
-                q.len()
-            )));
-        }
-        if q.iter()
-            .chain(qd)
-            .chain(&[prev.time[i]])
-            .any(|v| !v.is_finite())
-        {
-            return Err(GuessError::Samples(format!(
-                "sample {i} has a non-finite time, q or qd"
-            )));
-        }
-    }
-    Ok(())
-}
-
-/// Cubic Hermite interpolation of q (with qd as slopes) and linear interpolation of qd
-/// at time t, clamped to the sampled interval.
-fn interpolate(prev: &Samples, t: f64, q: &mut [f64], qd: &mut [f64]) {
-    let m = prev.time.len();
-    let k = prev.time.partition_point(|&s| s <= t).clamp(1, m - 1);
-    let (i, j) = (k - 1, k);
-    let h = prev.time[j] - prev.time[i];
-    let u = if h > 0.0 {
-        ((t - prev.time[i]) / h).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let [w, _] = crate::discretization::hermite_basis(u);
-    for c in 0..q.len() {
-        q[c] = w[0] * prev.q[i][c]
-            + w[1] * h * prev.qd[i][c]
-            + w[2] * prev.q[j][c]
-            + w[3] * h * prev.qd[j][c];
-        qd[c] = (1.0 - u) * prev.qd[i][c] + u * prev.qd[j][c];
-    }
-}
-
-/// The variables of `nlp` that reproduce a previous trajectory (see the module doc).
-/// A free final time starts at the previous duration; a fixed one keeps the shape in s.
-pub fn warm_start(nlp: &Transcription, prev: &Samples) -> Result<Vec<f64>, GuessError> {
-    let p = &*nlp.problem;
-    let n = p.model.dof();
-    check_samples(prev, n)?;
-    let t0 = prev.time[0];
-    let t_prev = prev.time[prev.time.len() - 1] - t0;
-    let t_new = match p.time {
-        FinalTime::Fixed(t) => t,
-        FinalTime::Free { lower, upper, .. } => t_prev.clamp(lower, upper),
-    };
-    let mut x = nlp.initial_guess().to_vec();
-    if let Some(tv) = nlp.layout.time {
-        x[tv] = t_new;
-    }
-    // q(s) and dq/ds of the previous motion in normalized time.
-    let profile = |s: f64, q: &mut [f64], dq: &mut [f64]| {
-        interpolate(prev, t0 + s * t_prev, q, dq);
-        dq.iter_mut().for_each(|v| *v *= t_prev);
-    };
-    if let Some(d) = &nlp.discretization {
-        let xs = d.fit(&profile);
-        let off = nlp.layout.state_offset;
-        x[off..off + xs.len()].copy_from_slice(&xs);
-        if nlp.formulation == Formulation::DirectCollocation {
-            let mut data = Data::<f64>::new(&p.model);
-            let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-            for (k, pf) in d.points.iter().enumerate() {
-                for j in 0..n {
-                    q[j] = pf.q[j].eval(&xs);
-                    qd[j] = pf.dq[j].eval(&xs) / t_new;
-                    qdd[j] = pf.ddq[j].eval(&xs) / (t_new * t_new);
-                }
-                let tau = motus_model::dynamics::inverse_dynamics(
-                    &p.model, &mut data, &q, &qd, &qdd, &p.loads,
-                );
-                let at = nlp.layout.tau_offset + k * n;
-                x[at..at + n].copy_from_slice(tau);
-            }
-        }
-    } else if let Some(shoot) = nlp.shooting_block() {
-        let nint = shoot.intervals;
-        let m = prev.time.len();
-        if prev.tau.len() != m
-            || prev
-                .tau
-                .iter()
-                .any(|t| t.len() != n || t.iter().any(|v| !v.is_finite()))
-        {
-            return Err(GuessError::Samples(
-                "state variable elimination needs finite torques at every sample".into(),
-            ));
-        }
-        for i in 0..=nint {
-            let t = t0 + i as f64 / nint as f64 * t_prev;
-            let k = prev.time.partition_point(|&s| s <= t).clamp(1, m - 1);
-            let (a, b) = (prev.time[k - 1], prev.time[k]);
-            let u = if b > a {
-                ((t - a) / (b - a)).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let at = nlp.layout.tau_offset + i * n;
-            for j in 0..n {
-                x[at + j] = (1.0 - u) * prev.tau[k - 1][j] + u * prev.tau[k][j];
-            }
-        }
-    }
-    Ok(x)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ad::weighted_hessian;
+    use crate::blocks::ad::weighted_hessian;
     use crate::task::load_task;
     use std::path::Path;
 
@@ -569,7 +392,7 @@ mod tests {
             .join("../../examples/upper-body/reach-around-obstacle.toml");
         let (_, p) = load_task(&path).expect("example task");
         let mut nlp = IkNlp::new(&p);
-        assert!(!nlp.rows.collisions.pairs.is_empty() && !nlp.rows.points.is_empty());
+        assert!(!nlp.rows.collisions.checks.is_empty() && !nlp.rows.points.is_empty());
         let n = nlp.n();
         let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();
         let m = nlp.g_lower.len();

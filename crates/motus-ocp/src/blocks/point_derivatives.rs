@@ -12,19 +12,21 @@
 //! H_x        = A^T H_w A
 //! ```
 //!
-//! The objective part handled here is c T h with h = effort (tau^2, scaled) + joint
-//! displacement + discomfort; effort's second derivative folds into the weights mu.
-//! Blocks with other terms or end-effector rows use the generic AD of [`crate::ad`].
+//! The objective part handled here is c T h with h a sum of one-joint cost shares
+//! ([`crate::costs::JointCost`]: effort, joint displacement, discomfort); the torque
+//! costs' second derivative folds into the weights mu. Blocks with other costs or
+//! end-effector rows use the generic AD of [`super::ad`].
 
-use crate::blocks::{discomfort, PointBlock, DISCOMFORT_G};
-use crate::task::Term;
+use super::point::PointFunction;
+use super::{BlockScratch, InputMap};
+use crate::costs::{CostPoint, JointArgument};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use motus_model::derivatives::{
     inverse_dynamics_by_passes, inverse_dynamics_derivatives,
     inverse_dynamics_weighted_gradient_hessian, DerivativeWorkspace, PointPasses,
 };
-use num_dual::Dual2_64;
+use motus_model::Model;
 use std::sync::Arc;
 
 /// What [`FastPlan::first_order`] evaluates beyond w, q, qd and qdd.
@@ -39,30 +41,22 @@ enum Need {
 
 /// Precomputed maps of one point block.
 #[derive(Debug, Clone)]
-pub struct FastPlan {
+pub struct StructuredPlan {
     n: usize,
     /// Width of w.
     width: usize,
     time: Option<usize>,
     tau: Option<usize>,
-    /// For each w entry, its form over the block's local variables.
-    forms: Vec<Vec<(usize, f64)>>,
     /// H_x = A^T H_w A as a list of terms, shared by the blocks with equal forms; only
     /// for forms with few terms (see [`CHAIN_TERMS_MAX`]).
     chain: Option<Arc<[ChainTerm]>>,
-    effort: Option<(f64, Vec<f64>)>,
-    displacement: Option<(f64, Vec<f64>)>,
-    discomfort: Option<(f64, Vec<f64>)>,
-    /// (q^N, q^L, q^U) of every joint.
-    joints: Vec<(f64, f64, f64)>,
 }
 
 /// Forms with up to this many H_x terms (bounded by the squared number of form terms,
-/// halved) are chained through a list of terms. Central differences on the arm have
-/// at most 112 (15 form terms), and the list saved 0.9e6 of the 39e6 instructions of
-/// the arm's DC-CD solve at N = 50; a B-spline on 30 joints (360 form terms) has up to
-/// 64,800 per block, each block its own, and there the list was slower to build and
-/// to stream through than the two products H_w A and A^T (H_w A).
+/// halved) are chained through a list of terms: small forms (central differences on
+/// the arm, at most 112) gain from it; large ones (a B-spline on 30 joints, up to
+/// 64,800 per block, each block its own) are faster through the two products H_w A
+/// and A^T (H_w A). Measured figures in docs/performance.md.
 const CHAIN_TERMS_MAX: usize = 2048;
 
 /// One term of the packed lower triangle of H_x = A^T H_w A, where w = A x.
@@ -111,21 +105,18 @@ fn chain_terms(forms: &[Vec<(usize, f64)>]) -> Vec<ChainTerm> {
 }
 
 /// Models up to this many joints keep each point's f64 derivative passes from its
-/// Jacobian for its Hessian: there they are a sizeable share of the Hessian (0.28 of
-/// 1.4 us for the 2-link arm, by the dynamics bench; 6 kB per point), while for 30
-/// joints they are 7 of 178 us and would take 80 kB per point.
+/// Jacobian for its Hessian: for small models they are a sizeable share of the Hessian
+/// and small, for 30 joints a small share and large (docs/performance.md).
 const KEEP_PASSES_MAX_DOF: usize = 12;
 
 /// The kept passes of all point blocks together stay within this size; the blocks past
 /// it recompute theirs. Every iteration writes them (trial values) and reads them twice
 /// (Jacobian, Hessian) in sweeps over all blocks, which cost less than recomputing only
-/// while they stay in the core's L2 cache (2 MB on the development machine): for the
-/// arm (5.9 kB per point, so 268 points within 1.5 MiB) keeping all of them is 10 %
-/// faster than keeping none at N = 200, and 5 to 13 % slower at N = 1000.
+/// while they stay in the core's L2 cache (docs/performance.md).
 const KEEP_PASSES_MAX_BYTES: usize = 3 << 19;
 
-/// Scratch space for the fast path, one per transcription.
-pub struct FastWork {
+/// Scratch space for the structured path, one per transcription.
+pub struct StructuredWork {
     pub ws: DerivativeWorkspace,
     /// The f64 passes of each point block, by its slot (see [`PointPasses`]); boxed
     /// so that swapping one into the workspace moves a pointer, not the passes.
@@ -154,7 +145,7 @@ pub struct FastWork {
     zt: Vec<f64>,
 }
 
-impl FastWork {
+impl StructuredWork {
     /// Runs `f` with the kept passes of the point block in `slot` swapped into the
     /// workspace, so that its Hessian reuses the passes of its Jacobian at the
     /// same point.
@@ -200,7 +191,7 @@ impl FastWork {
         slot < self.kept.len()
     }
 
-    pub fn new(model: &motus_model::Model) -> Self {
+    fn with_model(model: &Model) -> Self {
         let keep_limit = if model.dof() > KEEP_PASSES_MAX_DOF {
             0
         } else {
@@ -229,76 +220,63 @@ impl FastWork {
     }
 }
 
-impl FastPlan {
+impl BlockScratch for StructuredWork {
+    fn new(model: &Model) -> Self {
+        Self::with_model(model)
+    }
+}
+
+impl StructuredPlan {
     /// The plan of a block, or None when the block needs the generic path. A block
     /// with the forms of `previous` (as the interior points of a uniform grid have)
     /// shares its H_x terms.
-    pub fn new(block: &PointBlock, previous: Option<&FastPlan>) -> Option<Self> {
-        let p = &block.problem;
-        let n = p.model.dof();
-        if !block.outputs.point_coords.is_empty() || block.q.len() != n {
+    pub fn new(
+        f: &PointFunction,
+        map: &InputMap,
+        previous: Option<(&StructuredPlan, &InputMap)>,
+    ) -> Option<Self> {
+        let n = f.dof();
+        if !f.outputs.point_coords.is_empty() {
             return None;
         }
-        let (mut effort, mut displacement, mut disc) = (None, None, None);
-        if block.outputs.objective_weight.is_some() {
-            for (w, t) in &p.terms {
-                match t {
-                    Term::Time => {}
-                    Term::Effort { scale } if effort.is_none() => {
-                        effort = Some((*w, scale.iter().map(|s| s * s).collect()))
-                    }
-                    Term::JointDisplacement { weights } if displacement.is_none() => {
-                        displacement = Some((*w, weights.clone()))
-                    }
-                    Term::Discomfort { weights } if disc.is_none() => {
-                        disc = Some((*w, weights.clone()))
-                    }
-                    _ => return None,
-                }
-            }
+        if f.outputs.objective_weight.is_some() && !f.costs.all_per_joint() {
+            return None;
         }
-        let (forms, time, tau) = block.state_forms();
+        let forms = &map.forms;
         Some(Self {
             n,
             width: forms.len(),
-            time,
-            tau,
+            time: f.time,
+            tau: f.tau,
             chain: match previous {
-                Some(p) if p.forms == forms => p.chain.clone(),
+                Some((p, m)) if m.forms == *forms => p.chain.clone(),
                 _ => {
                     let terms: usize = forms.iter().map(Vec::len).sum();
-                    (terms * terms / 2 <= CHAIN_TERMS_MAX).then(|| chain_terms(&forms).into())
+                    (terms * terms / 2 <= CHAIN_TERMS_MAX).then(|| chain_terms(forms).into())
                 }
             },
-            forms,
-            effort,
-            displacement,
-            discomfort: disc,
-            joints: p
-                .model
-                .joints
-                .iter()
-                .map(|j| (j.q_natural, j.q_lower, j.q_upper))
-                .collect(),
         })
     }
 
-    fn rows(&self, block: &PointBlock) -> usize {
-        self.n * (usize::from(block.outputs.torques) + usize::from(block.outputs.defects.is_some()))
+    fn rows(&self, f: &PointFunction) -> usize {
+        self.n * (usize::from(f.outputs.torques) + usize::from(f.outputs.defects))
     }
 
     /// Evaluates w, q, qd and qdd, and as `need` asks the torques and dtau/dw (the
-    /// Hessian needs them only for the effort of differential inclusion); returns T.
-    fn first_order(&self, block: &PointBlock, x: &[f64], fw: &mut FastWork, need: Need) -> f64 {
+    /// Hessian needs them only for the torque costs of differential inclusion);
+    /// returns T.
+    fn first_order(
+        &self,
+        f: &PointFunction,
+        map: &InputMap,
+        x: &[f64],
+        fw: &mut StructuredWork,
+        need: Need,
+    ) -> f64 {
         let n = self.n;
         let wd = self.width;
-        fw.w.clear();
-        fw.w.extend(
-            self.forms
-                .iter()
-                .map(|f| f.iter().map(|&(i, c)| c * x[i]).sum::<f64>()),
-        );
-        let t = self.time.map_or(block.fixed_time, |i| fw.w[i]);
+        map.apply(x, &mut fw.w);
+        let t = self.time.map_or(f.fixed_time, |i| fw.w[i]);
         fw.q.clear();
         fw.q.extend_from_slice(&fw.w[..n]);
         fw.qd.clear();
@@ -306,7 +284,7 @@ impl FastPlan {
         fw.qdd.clear();
         fw.qdd
             .extend(fw.w[2 * n..3 * n].iter().map(|v| v / (t * t)));
-        let (model, loads) = (&block.problem.model, &block.problem.loads);
+        let (model, loads) = (&*f.model, &*f.loads);
         let (q, qd, qdd) = (&fw.q, &fw.qd, &fw.qdd);
         let d = match need {
             Need::Kinematics => return t,
@@ -346,33 +324,40 @@ impl FastPlan {
     /// the plain inverse dynamics is cheaper there.
     pub fn values(
         &self,
-        block: &PointBlock,
+        f: &PointFunction,
+        map: &InputMap,
         slot: usize,
         x: &[f64],
         values: &mut [f64],
-        fw: &mut FastWork,
+        fw: &mut StructuredWork,
     ) -> bool {
-        let model = &block.problem.model;
-        if !fw.kept_for(model, slot) {
+        if !fw.kept_for(&f.model, slot) {
             return false;
         }
-        fw.at_point(model, slot, |fw| self.values_here(block, x, values, fw));
+        fw.at_point(&f.model, slot, |fw| self.values_here(f, map, x, values, fw));
         true
     }
 
-    fn values_here(&self, block: &PointBlock, x: &[f64], values: &mut [f64], fw: &mut FastWork) {
-        let t = self.first_order(block, x, fw, Need::Torques);
-        self.torque_values(block, fw, values);
-        if let Some(c) = block.outputs.objective_weight {
-            values[self.rows(block)] = c * t * objective_with(self, fw, &self.joints, None);
+    fn values_here(
+        &self,
+        f: &PointFunction,
+        map: &InputMap,
+        x: &[f64],
+        values: &mut [f64],
+        fw: &mut StructuredWork,
+    ) {
+        let t = self.first_order(f, map, x, fw, Need::Torques);
+        self.torque_values(f, fw, values);
+        if let Some(c) = f.outputs.objective_weight {
+            values[self.rows(f)] = c * t * self.objective_with(f, fw, None);
         }
     }
 
     /// The torque rows (differential inclusion) or defect rows (direct collocation)
     /// of the block's values, from the torques in `fw`.
-    fn torque_values(&self, block: &PointBlock, fw: &FastWork, values: &mut [f64]) {
+    fn torque_values(&self, f: &PointFunction, fw: &StructuredWork, values: &mut [f64]) {
         let n = self.n;
-        if block.outputs.torques {
+        if f.outputs.torques {
             values[..n].copy_from_slice(&fw.tau);
         } else if let Some(ts) = self.tau {
             for i in 0..n {
@@ -383,38 +368,40 @@ impl FastPlan {
 
     /// Values and Jacobian (outputs x local variables, row-major) of the block;
     /// `slot` names the block among the transcription's point blocks.
+    #[allow(clippy::too_many_arguments)]
     pub fn jacobian(
         &self,
-        block: &PointBlock,
+        f: &PointFunction,
+        map: &InputMap,
         slot: usize,
         x: &[f64],
         values: &mut [f64],
         jac: &mut [f64],
-        fw: &mut FastWork,
+        fw: &mut StructuredWork,
     ) {
-        fw.at_point(&block.problem.model, slot, |fw| {
-            self.jacobian_here(block, x, values, jac, fw)
+        fw.at_point(&f.model, slot, |fw| {
+            self.jacobian_here(f, map, x, values, jac, fw)
         })
     }
 
     fn jacobian_here(
         &self,
-        block: &PointBlock,
+        f: &PointFunction,
+        map: &InputMap,
         x: &[f64],
         values: &mut [f64],
         jac: &mut [f64],
-        fw: &mut FastWork,
+        fw: &mut StructuredWork,
     ) {
         let n = self.n;
         let wd = self.width;
-        let ni = block.inputs;
-        let t = self.first_order(block, x, fw, Need::Derivatives);
-        let rows = self.rows(block);
-        let outputs = rows + usize::from(block.outputs.objective_weight.is_some());
-        self.torque_values(block, fw, values);
+        let t = self.first_order(f, map, x, fw, Need::Derivatives);
+        let rows = self.rows(f);
+        let outputs = rows + usize::from(f.outputs.objective_weight.is_some());
+        self.torque_values(f, fw, values);
         fw.dy.clear();
         fw.dy.resize(outputs * wd, 0.0);
-        if block.outputs.torques {
+        if f.outputs.torques {
             fw.dy[..n * wd].copy_from_slice(&fw.dtau);
         } else if let Some(ts) = self.tau {
             for i in 0..n {
@@ -424,11 +411,11 @@ impl FastPlan {
                 fw.dy[i * wd + ts + i] += 1.0;
             }
         }
-        if let Some(c) = block.outputs.objective_weight {
+        if let Some(c) = f.outputs.objective_weight {
             let mut grad = std::mem::take(&mut fw.hw);
             grad.clear();
             grad.resize(wd, 0.0);
-            let h = objective_with(self, fw, &self.joints, Some(&mut grad));
+            let h = self.objective_with(f, fw, Some(&mut grad));
             values[rows] = c * t * h;
             for a in 0..wd {
                 fw.dy[rows * wd + a] = c * t * grad[a];
@@ -438,63 +425,56 @@ impl FastPlan {
             }
             fw.hw = grad;
         }
-        jac[..outputs * ni].iter_mut().for_each(|v| *v = 0.0);
-        for r in 0..outputs {
-            for a in 0..wd {
-                let d = fw.dy[r * wd + a];
-                if d != 0.0 {
-                    for &(m, cf) in &self.forms[a] {
-                        jac[r * ni + m] += d * cf;
-                    }
-                }
-            }
-        }
+        map.chain_jacobian(&fw.dy, outputs, jac);
     }
 
     /// Packed lower triangle of the Hessian of sum_r weights[r] y_r, added into `hess`
     /// (`slot` as for [`Self::jacobian`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn hessian(
         &self,
-        block: &PointBlock,
+        f: &PointFunction,
+        map: &InputMap,
         slot: usize,
         x: &[f64],
         weights: &[f64],
         hess: &mut [f64],
-        fw: &mut FastWork,
+        fw: &mut StructuredWork,
     ) {
-        fw.at_point(&block.problem.model, slot, |fw| {
-            self.hessian_here(block, x, weights, hess, fw)
+        fw.at_point(&f.model, slot, |fw| {
+            self.hessian_here(f, map, x, weights, hess, fw)
         })
     }
 
     fn hessian_here(
         &self,
-        block: &PointBlock,
+        f: &PointFunction,
+        map: &InputMap,
         x: &[f64],
         weights: &[f64],
         hess: &mut [f64],
-        fw: &mut FastWork,
+        fw: &mut StructuredWork,
     ) {
         let n = self.n;
         let wd = self.width;
-        let rows = self.rows(block);
-        let sigma = if block.outputs.objective_weight.is_some() {
+        let rows = self.rows(f);
+        let sigma = if f.outputs.objective_weight.is_some() {
             weights[rows]
         } else {
             0.0
         };
-        let effort_di = self.effort.is_some() && self.tau.is_none() && sigma != 0.0;
-        let need = if effort_di {
+        let torque_costs_di = self.tau.is_none() && sigma != 0.0 && f.costs.uses_torques();
+        let need = if torque_costs_di {
             Need::Derivatives
         } else {
             Need::Kinematics
         };
-        let t = self.first_order(block, x, fw, need);
-        let c = block.outputs.objective_weight.unwrap_or(0.0);
+        let t = self.first_order(f, map, x, fw, need);
+        let c = f.outputs.objective_weight.unwrap_or(0.0);
         // Weights mu of the torques' second derivatives.
         fw.mu.clear();
         fw.mu.resize(n, 0.0);
-        if block.outputs.torques {
+        if f.outputs.torques {
             fw.mu.copy_from_slice(&weights[..n]);
         } else if self.tau.is_some() {
             for i in 0..n {
@@ -502,9 +482,13 @@ impl FastPlan {
             }
         }
         let (obj_scale_t, dt_obj) = (sigma * c * t, sigma * c);
-        if let (Some((we, s2)), true) = (&self.effort, effort_di) {
-            for j in 0..n {
-                fw.mu[j] += obj_scale_t * 2.0 * we * s2[j] * fw.tau[j];
+        if torque_costs_di {
+            for cost in f.costs.costs.iter().filter_map(|c| c.per_joint()) {
+                if cost.argument() == JointArgument::Torque {
+                    for j in 0..n {
+                        fw.mu[j] += cost.slope(j, fw.tau[j], obj_scale_t);
+                    }
+                }
             }
         }
         fw.hw.clear();
@@ -515,10 +499,9 @@ impl FastPlan {
             fw.hz.resize(nz * nz, 0.0);
             fw.gz.clear();
             fw.gz.resize(nz, 0.0);
-            let model = &block.problem.model;
-            let loads = &block.problem.loads;
             inverse_dynamics_weighted_gradient_hessian(
-                model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, loads, &fw.mu, &mut fw.gz, &mut fw.hz,
+                &f.model, &mut fw.ws, &fw.q, &fw.qd, &fw.qdd, &f.loads, &fw.mu, &mut fw.gz,
+                &mut fw.hz,
             );
             // dz/dw: z_k = w_k s_k with s = (1, 1/T, 1/T^2), and dz/dT = zt.
             // u = H_z zt gives the T row: H_w[T][k] = s_k u_k, H_w[T][T] = zt . u.
@@ -560,25 +543,27 @@ impl FastPlan {
             }
         }
         if sigma != 0.0 {
-            // sigma c (T Hess h + e_T grad h^T + grad h e_T^T), Hess h without effort's tau'' part.
-            let joints = &self.joints;
+            // sigma c (T Hess h + e_T grad h^T + grad h e_T^T), Hess h without the
+            // torque costs' tau'' part (folded into mu above).
             let mut grad = std::mem::take(&mut fw.gz);
             grad.clear();
             grad.resize(wd, 0.0);
-            objective_with(self, fw, joints, Some(&mut grad));
-            if let Some((we, s2)) = &self.effort {
-                match self.tau {
-                    Some(ts) => {
+            self.objective_with(f, fw, Some(&mut grad));
+            for cost in f.costs.costs.iter().filter_map(|c| c.per_joint()) {
+                match (cost.argument(), self.tau) {
+                    (JointArgument::Torque, Some(ts)) => {
                         for j in 0..n {
-                            fw.hw[(ts + j) * wd + ts + j] += obj_scale_t * 2.0 * we * s2[j];
+                            let u = fw.w[ts + j];
+                            fw.hw[(ts + j) * wd + ts + j] += cost.curvature(j, u, obj_scale_t);
                         }
                     }
-                    None => {
+                    (JointArgument::Torque, None) => {
                         // The Gauss-Newton part dtau^T diag(f) dtau, as one product.
                         fw.scaled.clear();
+                        let tau = &fw.tau;
                         fw.scaled
                             .extend(fw.dtau.chunks_exact(wd).enumerate().flat_map(|(j, row)| {
-                                let f = obj_scale_t * 2.0 * we * s2[j];
+                                let f = cost.curvature(j, tau[j], obj_scale_t);
                                 row.iter().map(move |d| f * d)
                             }));
                         // Row-major n x wd is column-major wd x n: dtau^T.
@@ -591,18 +576,11 @@ impl FastPlan {
                             Par::Seq,
                         );
                     }
-                }
-            }
-            if let Some((wq, wj)) = &self.displacement {
-                for j in 0..n {
-                    fw.hw[j * wd + j] += obj_scale_t * 2.0 * wq * wj[j];
-                }
-            }
-            if let Some((wc, wj)) = &self.discomfort {
-                for j in 0..n {
-                    let (qn, lo, hi) = joints[j];
-                    let v = discomfort(Dual2_64::from_re(fw.w[j]).derivative(), qn, lo, hi, wj[j]);
-                    fw.hw[j * wd + j] += obj_scale_t * wc * v.v2 / DISCOMFORT_G;
+                    (JointArgument::Position, _) => {
+                        for j in 0..n {
+                            fw.hw[j * wd + j] += cost.curvature(j, fw.w[j], obj_scale_t);
+                        }
+                    }
                 }
             }
             if let Some(ti) = self.time {
@@ -616,8 +594,57 @@ impl FastPlan {
         // H_x = A^T H_w A, lower triangle packed.
         match &self.chain {
             Some(chain) => add_chain_terms(chain, &fw.hw, hess),
-            None => add_chain_products(&self.forms, block.inputs, &fw.hw, &mut fw.hwa, hess),
+            None => add_chain_products(&map.forms, map.variables, &fw.hw, &mut fw.hwa, hess),
         }
+    }
+
+    /// h (without the factor c T), the weighted integrand at the point in `fw`, and its
+    /// gradient in w added into `grad`.
+    fn objective_with(
+        &self,
+        f: &PointFunction,
+        fw: &StructuredWork,
+        grad: Option<&mut [f64]>,
+    ) -> f64 {
+        let n = self.n;
+        let wd = self.width;
+        let tau = match self.tau {
+            Some(ts) => &fw.w[ts..ts + n],
+            None => &fw.tau[..],
+        };
+        let at = CostPoint {
+            model: &f.model,
+            q: &fw.w[..n],
+            tau,
+            data: None,
+        };
+        let h = f.costs.integrand(&at, &mut Vec::new());
+        let Some(grad) = grad else {
+            return h;
+        };
+        for cost in f.costs.costs.iter().filter_map(|c| c.per_joint()) {
+            match (cost.argument(), self.tau) {
+                (JointArgument::Torque, Some(ts)) => {
+                    for j in 0..n {
+                        grad[ts + j] += cost.slope(j, tau[j], 1.0);
+                    }
+                }
+                (JointArgument::Torque, None) => {
+                    for j in 0..n {
+                        let g = cost.slope(j, tau[j], 1.0);
+                        for a in 0..wd {
+                            grad[a] += g * fw.dtau[j * wd + a];
+                        }
+                    }
+                }
+                (JointArgument::Position, _) => {
+                    for j in 0..n {
+                        grad[j] += cost.slope(j, fw.w[j], 1.0);
+                    }
+                }
+            }
+        }
+        h
     }
 }
 
@@ -660,60 +687,6 @@ fn add_chain_products(
                 .for_each(|(o, &t)| *o += ca * t);
         }
     }
-}
-
-/// h (without the factor c T) and its gradient in w, added into `grad`.
-fn objective_with(
-    plan: &FastPlan,
-    fw: &FastWork,
-    joints: &[(f64, f64, f64)],
-    mut grad: Option<&mut [f64]>,
-) -> f64 {
-    let n = plan.n;
-    let wd = plan.width;
-    let mut h = 0.0;
-    if let Some((we, s2)) = &plan.effort {
-        for j in 0..n {
-            match plan.tau {
-                Some(ts) => {
-                    let u = fw.w[ts + j];
-                    h += we * s2[j] * u * u;
-                    if let Some(grad) = grad.as_deref_mut() {
-                        grad[ts + j] += 2.0 * we * s2[j] * u;
-                    }
-                }
-                None => {
-                    let u = fw.tau[j];
-                    h += we * s2[j] * u * u;
-                    if let Some(grad) = grad.as_deref_mut() {
-                        for a in 0..wd {
-                            grad[a] += 2.0 * we * s2[j] * u * fw.dtau[j * wd + a];
-                        }
-                    }
-                }
-            }
-        }
-    }
-    if let Some((wq, wj)) = &plan.displacement {
-        for j in 0..n {
-            let e = fw.w[j] - joints[j].0;
-            h += wq * wj[j] * e * e;
-            if let Some(grad) = grad.as_deref_mut() {
-                grad[j] += 2.0 * wq * wj[j] * e;
-            }
-        }
-    }
-    if let Some((wc, wj)) = &plan.discomfort {
-        for j in 0..n {
-            let (qn, lo, hi) = joints[j];
-            let v = discomfort(Dual2_64::from_re(fw.w[j]).derivative(), qn, lo, hi, wj[j]);
-            h += wc * v.re / DISCOMFORT_G;
-            if let Some(grad) = grad.as_deref_mut() {
-                grad[j] += wc * v.v1 / DISCOMFORT_G;
-            }
-        }
-    }
-    h
 }
 
 #[cfg(test)]

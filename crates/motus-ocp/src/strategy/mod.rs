@@ -1,0 +1,146 @@
+//! Solving a task: the initial guess (computed once per task), the single solve of one
+//! transcription, and coarse-to-fine continuation over several meshes.
+//!
+//! * [`guess`]: the inverse-kinematics posture at the targets and the default profile;
+//! * [`continuation`]: [`solve_task`], the stages of a task's continuation.
+
+pub mod continuation;
+pub mod guess;
+
+pub use continuation::{auto_coarse_meshes, solve_task};
+
+/// Why a task cannot be solved as asked.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    #[error(transparent)]
+    Transcription(#[from] TranscriptionError),
+    #[error(transparent)]
+    Guess(#[from] GuessError),
+}
+
+use crate::task::Problem;
+use crate::trajectory::{Samples, Start};
+use crate::transcription::{Transcription, TranscriptionError};
+use guess::{default_profile, GuessError};
+use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
+
+/// The result of one solve.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub solution: Solution,
+    pub final_time: f64,
+    pub trajectory: Samples,
+    /// (term name, weight, unweighted value)
+    pub objective_terms: Vec<(String, f64, f64)>,
+    pub variables: usize,
+    pub constraints: usize,
+    pub jacobian_nonzeros: usize,
+    pub exact_hessian: bool,
+    /// Every stage of a continuation, the final one last (empty for a single solve).
+    pub stages: Vec<Stage>,
+    /// Why the default guess of the first solve is not the IK one `guess = "auto"`
+    /// asked for, if so.
+    pub guess_fallback: Option<GuessError>,
+}
+
+/// One stage of a continuation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    pub intervals: usize,
+    /// Whether the stage had the task's obstacles (see `method.obstacle_continuation`).
+    pub obstacles: bool,
+    /// Whether it started from the previous stage's solution (else from the guess).
+    pub from_previous: bool,
+    pub status: SolveStatus,
+    pub iterations: usize,
+    pub solve_seconds: f64,
+}
+
+impl Outcome {
+    /// Iterations of all stages (of the solve when there are none).
+    pub fn total_iterations(&self) -> usize {
+        if self.stages.is_empty() {
+            self.solution.iterations
+        } else {
+            self.stages.iter().map(|s| s.iterations).sum()
+        }
+    }
+    /// Solver time of all stages, s.
+    pub fn total_seconds(&self) -> f64 {
+        if self.stages.is_empty() {
+            self.solution.solve_seconds
+        } else {
+            self.stages.iter().map(|s| s.solve_seconds).sum()
+        }
+    }
+}
+
+/// The transcription of `problem` on its own mesh, started from its default profile
+/// (the inverse-kinematics posture solved where the task asks for it), and why that
+/// profile is not the IK one `guess = "auto"` asked for, if so.
+pub fn transcribe(problem: Problem) -> Result<(Transcription, Option<GuessError>), SolveError> {
+    let (profile, fallback) = default_profile(&problem, problem.method.solver.solver())?;
+    Ok((
+        Transcription::new(problem, Start::Profile(&profile))?,
+        fallback,
+    ))
+}
+
+/// Builds the NLP on the problem's own mesh (ignoring `method.continuation`, see
+/// [`solve_task`]), from `start` or the default profile, solves it once and
+/// reconstructs the trajectory.
+pub fn solve_problem(
+    problem: Problem,
+    solver: &dyn NlpSolver,
+    options: &SolverOptions,
+    start: Option<&Samples>,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> Result<(Outcome, Transcription), SolveError> {
+    let (nlp, fallback) = match start {
+        Some(samples) => (
+            Transcription::new(problem, Start::Trajectory(samples))?,
+            None,
+        ),
+        None => transcribe(problem)?,
+    };
+    let (mut outcome, nlp) = solve_transcription(nlp, solver, options, observer);
+    outcome.guess_fallback = fallback;
+    Ok((outcome, nlp))
+}
+
+pub(crate) fn solve_transcription(
+    mut nlp: Transcription,
+    solver: &dyn NlpSolver,
+    options: &SolverOptions,
+    observer: &mut dyn FnMut(&IterationInfo),
+) -> (Outcome, Transcription) {
+    let mut options = options.clone();
+    if !nlp.has_exact_hessian() {
+        options.hessian = motus_solve::HessianMode::Lbfgs;
+    }
+    let solution = solver.solve(&mut nlp, &options, observer);
+    let outcome = outcome_of(&mut nlp, solution);
+    (outcome, nlp)
+}
+
+/// Packs a solution with its reconstructed trajectory.
+pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
+    let dims = nlp.dims();
+    let x = solution.x.clone();
+    let final_time = nlp.final_time(&x);
+    let samples_count = (10 * nlp.problem.method.intervals + 1).clamp(101, 2001);
+    let trajectory = nlp.trajectory(&x, samples_count);
+    let objective_terms = nlp.objective_terms(&x);
+    Outcome {
+        solution,
+        final_time,
+        trajectory,
+        objective_terms,
+        variables: dims.variables,
+        constraints: dims.constraints,
+        jacobian_nonzeros: dims.jacobian_nonzeros,
+        exact_hessian: nlp.has_exact_hessian(),
+        stages: Vec::new(),
+        guess_fallback: None,
+    }
+}
