@@ -28,6 +28,14 @@ fn default_gravity() -> [f64; 3] {
     [0.0, 0.0, -9.81]
 }
 
+fn default_true() -> bool {
+    true
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
+}
+
 /// The model file as written by a person.
 #[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -83,6 +91,11 @@ pub struct JointSpec {
     /// N m/rad or N/m.
     #[serde(default)]
     pub stiffness: f64,
+    /// Whether the joint is driven by an actuator (muscles, motor). `false` for a joint
+    /// with no generalized force of its own, such as the six joints that carry a
+    /// floating pelvis: it may have neither `torque_limits` nor a `stiffness`.
+    #[serde(default = "default_true", skip_serializing_if = "is_true")]
+    pub actuated: bool,
     /// Omitted for a massless intermediate DH frame.
     #[serde(default)]
     pub link: Option<LinkSpec>,
@@ -272,6 +285,7 @@ pub fn build_model(spec: &ModelSpec, file: &str) -> Result<Model, ModelError> {
             tau_upper,
             q_natural: j.q_natural,
             stiffness: j.stiffness,
+            actuated: j.actuated,
         });
         links.push(match &j.link {
             None => Link {
@@ -382,6 +396,20 @@ fn check_joint(ck: &Checker, key: &str, j: &JointSpec) -> Result<(), ModelError>
                     format!("lower limit {lo} is greater than upper limit {hi}"),
                 ));
             }
+        }
+    }
+    if !j.actuated {
+        if let Some([lo, hi]) = j.torque_limits {
+            return Err(ck.err(
+                format!("{key}.torque_limits"),
+                format!("[{lo}, {hi}] given for an unactuated joint (`actuated = false`): it has no torque to limit; remove `torque_limits` or the `actuated = false`"),
+            ));
+        }
+        if j.stiffness != 0.0 {
+            return Err(ck.err(
+                format!("{key}.stiffness"),
+                format!("must be 0 for an unactuated joint (`actuated = false`), got {}: K (q - q^N) would be a generalized force on a joint that has none", j.stiffness),
+            ));
         }
     }
     if let Some([lo, hi]) = j.torque_limits {
@@ -635,6 +663,7 @@ pub fn model_to_spec(model: &Model) -> ModelSpec {
                 torque_limits: lim(j.tau_lower, j.tau_upper),
                 q_natural: j.q_natural,
                 stiffness: j.stiffness,
+                actuated: j.actuated,
                 link: (l.mass > 0.0).then(|| LinkSpec {
                     mass: l.mass,
                     com: l.com,

@@ -72,6 +72,11 @@ pub struct Joint {
     pub q_natural: f64,
     /// Stiffness K of the term K (q - q^N) in eq. (7).
     pub stiffness: f64,
+    /// Whether an actuator drives the joint. An unactuated joint (a floating base's
+    /// joints) has infinite torque limits and no stiffness; its generalized force in
+    /// eq. (7) must be zero, which is the optimal-control layer's to impose: the dynamics
+    /// functions compute tau for every joint alike.
+    pub actuated: bool,
 }
 
 /// A named point of interest (hand, marker, tool point) fixed on a link.
@@ -141,5 +146,24 @@ impl Model {
 
     pub fn q_natural(&self) -> Vec<f64> {
         self.joints.iter().map(|j| j.q_natural).collect()
+    }
+
+    /// Indices of the actuated joints, ascending.
+    pub fn actuated_joints(&self) -> Vec<usize> {
+        (0..self.dof())
+            .filter(|&j| self.joints[j].actuated)
+            .collect()
+    }
+
+    /// Indices of the unactuated joints (`actuated = false`), ascending.
+    pub fn unactuated_joints(&self) -> Vec<usize> {
+        (0..self.dof())
+            .filter(|&j| !self.joints[j].actuated)
+            .collect()
+    }
+
+    /// Whether every joint is actuated (a fixed-base model).
+    pub fn is_fully_actuated(&self) -> bool {
+        self.joints.iter().all(|j| j.actuated)
     }
 }

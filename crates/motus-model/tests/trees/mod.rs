@@ -145,6 +145,7 @@ pub fn random_tree(n: usize, seed: u64) -> Model {
                 } else {
                     0.0
                 },
+                actuated: true,
                 link,
             }
         })
@@ -230,6 +231,7 @@ pub fn reference_chain() -> Model {
                 torque_limits: None,
                 q_natural: f(&j["qN"]),
                 stiffness: f(&j["K"]),
+                actuated: true,
                 link: Some(LinkSpec {
                     mass: f(&j["mass"]),
                     com: arr3(&j["com"]),
