@@ -16,6 +16,16 @@ const BUILTINS: &[(&str, &str, &str)] = &[
         "models/upper_body.toml",
         include_str!("../../../models/upper_body.toml"),
     ),
+    (
+        "whole_body",
+        "models/whole_body.toml",
+        include_str!("../../../models/whole_body.toml"),
+    ),
+    (
+        "whole_body_female",
+        "models/whole_body_female.toml",
+        include_str!("../../../models/whole_body_female.toml"),
+    ),
 ];
 
 /// Names of the built-in models.

@@ -4,7 +4,8 @@
 //!
 //! * [`model`]: the immutable [`Model`] (topology, DH parameters, inertias, limits);
 //! * [`file`]: model files (TOML/JSON), validation with errors naming file and key;
-//! * [`builtin`]: the shipped models (the paper's two-link arm, a ~30-DOF upper body);
+//! * [`builtin`]: the shipped models (the paper's two-link arm, a ~30-DOF upper body, a
+//!   49-DOF whole body on a floating pelvis, male and female);
 //! * [`dynamics`]: forward kinematics, Jacobians, RNEA, CRBA, forward dynamics, all
 //!   writing into a preallocated [`Data`] and generic over the scalar;
 //! * [`derivatives`]: exact first and second derivatives of inverse dynamics;

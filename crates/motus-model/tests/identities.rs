@@ -392,8 +392,17 @@ fn check_energy_conservation(
 fn torque_free_motion_conserves_energy_to_fourth_order() {
     let mut rng = Rng(20);
     for model in fixed_models() {
-        // The light, gravity-free two-link arm needs fast motion to leave rounding.
-        let speed = if model.dof() <= 2 { 10.0 } else { 2.0 };
+        // The light, gravity-free two-link arm needs fast motion to leave rounding. A
+        // torque-free motion ignores the joint limits, which keep the middle DOF of every
+        // 3-DOF group away from gimbal lock; the whole-body models (a floating pelvis and
+        // 11 such groups) move slowly enough not to reach one within the 0.5 s.
+        let speed = if model.dof() <= 2 {
+            10.0
+        } else if model.name.starts_with("whole_body") {
+            0.5
+        } else {
+            2.0
+        };
         for _ in 0..2 {
             let ratio = check_energy_conservation(&model, &mut rng, speed, 0.5);
             if model.dof() > 1 {
