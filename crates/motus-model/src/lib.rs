@@ -9,6 +9,8 @@
 //! * [`dynamics`]: forward kinematics, Jacobians, RNEA, CRBA, forward dynamics, all
 //!   writing into a preallocated [`Data`] and generic over the scalar;
 //! * [`derivatives`]: exact first and second derivatives of inverse dynamics;
+//! * [`mapping`]: OpenSim coordinates -> model joints (`models/*.opensim.toml`), for
+//!   comparing predicted motions with measured ones;
 //! * [`lanes`]: a dual number with several directions in a plain array, for the
 //!   tangent passes of the weighted Hessian.
 
@@ -17,11 +19,13 @@ pub mod derivatives;
 pub mod dynamics;
 pub mod file;
 pub mod lanes;
+pub mod mapping;
 pub mod model;
 pub mod spatial;
 
 pub use builtin::{builtin, builtin_names, resolve_model};
 pub use dynamics::{Data, ExternalForce};
 pub use file::{load_model_file, ModelError};
+pub use mapping::{builtin_opensim_mapping, load_opensim_mapping, OpenSimMapping};
 pub use model::{Joint, JointKind, Link, Model, Point, Shape};
 pub use spatial::Real;
