@@ -4,7 +4,7 @@
 use crate::ipm::InteriorPoint;
 use crate::nlp::Nlp;
 use crate::pounce::PounceSolver;
-use crate::solver::{HessianMode, IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions};
+use crate::solver::{IterationInfo, NlpSolver, Solution, SolveStatus, SolverOptions};
 
 /// Largest KKT factorization (multiply-adds) given to [`InteriorPoint`]:
 /// its LDL^T has no dense kernels, so on denser systems pounce's factors win.
@@ -37,7 +37,7 @@ impl NlpSolver for AutoSolver {
         options: &SolverOptions,
         observer: &mut dyn FnMut(&IterationInfo),
     ) -> Solution {
-        if options.hessian != HessianMode::Exact {
+        if !options.hessian.wants_exact() {
             return PounceSolver.solve(nlp, options, observer);
         }
         let mut compact_options = options.clone();

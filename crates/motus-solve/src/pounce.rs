@@ -9,8 +9,8 @@
 use crate::condensed::CondensedKkt;
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    check_bounds_and_start, violation_at, HessianMode, IterationInfo, LinearSolver, NlpSolver,
-    Solution, SolveStatus, SolverOptions, WarmStart,
+    check_bounds_and_start, violation_at, IterationInfo, LinearSolver, NlpSolver, Solution,
+    SolveStatus, SolverOptions, WarmStart,
 };
 use pounce_feral::FeralSolverInterface;
 use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
@@ -263,8 +263,8 @@ impl Problem {
         p.jac_rows = jac.iter().map(|&(r, _)| r as i32).collect();
         p.jac_cols = jac.iter().map(|&(_, c)| c as i32).collect();
 
-        let hess = match (options.hessian, nlp.hessian_structure()) {
-            (HessianMode::Exact, Some(h)) => Some(h),
+        let hess = match (options.hessian.wants_exact(), nlp.hessian_structure()) {
+            (true, Some(h)) => Some(h),
             _ => None,
         };
         if let Some(h) = hess {

@@ -11,12 +11,22 @@ use std::sync::Arc;
 /// Which Hessian of the Lagrangian the solver uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HessianMode {
-    /// The NLP's exact Hessian; falls back to [`HessianMode::Lbfgs`] when
-    /// [`Nlp::hessian_structure`] is `None`.
+    /// The NLP's exact Hessian where it offers one ([`Nlp::hessian_structure`]),
+    /// [`HessianMode::Lbfgs`] otherwise.
     #[default]
+    Auto,
+    /// The NLP's exact Hessian; the backends treat it as [`HessianMode::Auto`]
+    /// (a task layer may read it as "build the exact Hessian").
     Exact,
     /// Limited-memory quasi-Newton approximation (no second derivatives needed).
     Lbfgs,
+}
+
+impl HessianMode {
+    /// Whether a backend uses the exact Hessian when the NLP offers one.
+    pub fn wants_exact(self) -> bool {
+        self != Self::Lbfgs
+    }
 }
 
 /// How the interior-point method factors its KKT systems.
@@ -86,7 +96,7 @@ impl Default for SolverOptions {
             acceptable_tolerance: 1e-6,
             max_iterations: 3000,
             max_seconds: None,
-            hessian: HessianMode::Exact,
+            hessian: HessianMode::Auto,
             linear_solver: LinearSolver::Auto,
             stop: None,
             constraint_tolerance: 1e-8,

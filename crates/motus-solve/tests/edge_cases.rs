@@ -91,7 +91,7 @@ fn solve(nlp: &mut dyn Nlp, options: &SolverOptions) -> motus_solve::Solution {
     let pounce = PounceSolver.solve(nlp, options, &mut |_| {});
     let mut others: Vec<(&str, motus_solve::Solution)> =
         vec![("auto", AutoSolver.solve(nlp, options, &mut |_| {}))];
-    if options.hessian == HessianMode::Exact {
+    if options.hessian.wants_exact() {
         others.push(("ipm", InteriorPoint.solve(nlp, options, &mut |_| {})));
     }
     for (name, other) in others {
@@ -113,8 +113,8 @@ fn solve(nlp: &mut dyn Nlp, options: &SolverOptions) -> motus_solve::Solution {
 }
 
 #[test]
-fn unconstrained_problem_solves_with_both_hessians() {
-    for hessian in [HessianMode::Exact, HessianMode::Lbfgs] {
+fn unconstrained_problem_solves_with_every_hessian_mode() {
+    for hessian in [HessianMode::Auto, HessianMode::Exact, HessianMode::Lbfgs] {
         let options = SolverOptions {
             hessian,
             ..SolverOptions::default()

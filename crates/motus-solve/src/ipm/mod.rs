@@ -40,8 +40,8 @@ pub mod ldl;
 
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    check_bounds_and_start, violation_at, HessianMode, IterationInfo, NlpSolver, Solution,
-    SolveStatus, SolverOptions,
+    check_bounds_and_start, violation_at, IterationInfo, NlpSolver, Solution, SolveStatus,
+    SolverOptions,
 };
 use ldl::QuasiDefiniteLdl;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -276,8 +276,8 @@ impl Problem {
         {
             return Err(SolveStatus::Failed);
         }
-        match (&self.hess_rows, options.hessian) {
-            (Some(h), HessianMode::Exact)
+        match (&self.hess_rows, options.hessian.wants_exact()) {
+            (Some(h), true)
                 if h.len() == self.hessian_nonzeros && h.iter().all(|&(r, c)| r < n && c < n) =>
             {
                 Ok(())
