@@ -64,6 +64,7 @@
 pub mod auto;
 pub mod check;
 pub mod condensed;
+mod frontend;
 pub mod ipm;
 pub mod nlp;
 pub mod pounce;

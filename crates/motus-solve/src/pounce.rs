@@ -7,10 +7,10 @@
 //! `unsafe`); everything else the adapter needs is copied up front.
 
 use crate::condensed::CondensedKkt;
+use crate::frontend::{Multipliers, Snapshot};
 use crate::nlp::{EvalError, Nlp};
 use crate::solver::{
-    check_bounds_and_start, violation_at, IterationInfo, LinearSolver, NlpSolver, Solution,
-    SolveStatus, SolverOptions, WarmStart,
+    IterationInfo, LinearSolver, NlpSolver, Solution, SolveStatus, SolverOptions, WarmStart,
 };
 use pounce_feral::FeralSolverInterface;
 use pounce_rs::pounce_nlp::live_iterate::with_current_user_iterate;
@@ -53,22 +53,15 @@ impl NlpSolver for PounceSolver {
         options: &SolverOptions,
         observer: &mut dyn FnMut(&IterationInfo),
     ) -> Solution {
-        let problem = match Problem::read(nlp, options) {
-            Ok(p) => p,
-            Err(status) => {
-                return match Problem::fallback(nlp) {
-                    Some(problem) => problem.unsolved(nlp, status),
-                    None => Solution::unevaluated(Vec::new(), 0),
-                };
-            }
+        let Some(problem) = Snapshot::read(nlp, options) else {
+            return Solution::unevaluated(Vec::new(), 0);
         };
+        if let Err(status) = problem.check() {
+            return problem.unsolved(nlp, status);
+        }
         if problem.n == 0 {
-            // Nothing to optimise (pounce refuses it): judge the constant rows.
-            let mut solution = problem.unsolved(nlp, SolveStatus::Solved);
-            if solution.constraint_violation > options.constraint_tolerance {
-                solution.status = SolveStatus::LocallyInfeasible;
-            }
-            return solution;
+            // pounce refuses a problem without variables.
+            return problem.without_variables(nlp, options);
         }
         let mut app = IpoptApplication::new();
         // FERAL's rayon-parallel factor costs more in thread wake-ups than it
@@ -114,7 +107,8 @@ impl NlpSolver for PounceSolver {
             .unwrap_or(record.last_iteration);
         // After a panic (in pounce or in the NLP) the NLP is not trusted again.
         let nlp = if outcome.is_ok() { Some(nlp) } else { None };
-        let mut solution = problem.finish(nlp, status, record, iterations, solve_seconds);
+        let mut solution = finish(&problem, nlp, status, record, iterations);
+        solution.solve_seconds = solve_seconds;
         // pounce ends an infeasible problem in `RestorationFailed` more often
         // than in `InfeasibleProblemDetected`: the feasibility phase could not
         // reduce the violation any further. Stuck at a point that is not even
@@ -170,7 +164,7 @@ struct InvalidOption;
 fn configure(
     app: &mut IpoptApplication,
     options: &SolverOptions,
-    problem: &Problem,
+    problem: &Snapshot,
 ) -> Result<(), InvalidOption> {
     let o = app.options_mut();
     let mut s = |k: &str, v: &str| o.set_string_value(k, v, true, true).map(drop);
@@ -181,7 +175,7 @@ fn configure(
     s("dual_divergence_retry", "no").map_err(|_| InvalidOption)?;
     s("solve_quality_audit", "no").map_err(|_| InvalidOption)?;
     s("sb", "yes").map_err(|_| InvalidOption)?;
-    let hessian = if problem.exact_hessian {
+    let hessian = if problem.hessian.is_some() {
         "exact"
     } else {
         "limited-memory"
@@ -226,158 +220,29 @@ fn configure(
     Ok(())
 }
 
-/// Everything about the problem that does not change during the solve,
-/// copied out of the [`Nlp`] so the adapter needs no borrow for it.
-struct Problem {
-    n: usize,
-    m: usize,
-    x_l: Vec<f64>,
-    x_u: Vec<f64>,
-    g_l: Vec<f64>,
-    g_u: Vec<f64>,
-    x0: Vec<f64>,
-    jac_rows: Vec<i32>,
-    jac_cols: Vec<i32>,
-    hess_rows: Vec<i32>,
-    hess_cols: Vec<i32>,
-    exact_hessian: bool,
-    warm_start: Option<WarmStart>,
-}
-
-impl Problem {
-    /// Reads and validates the problem; an `Err` is the status to report
-    /// without running the solver.
-    fn read(nlp: &dyn Nlp, options: &SolverOptions) -> Result<Self, SolveStatus> {
-        let dims = nlp.dims();
-        let (n, m) = (dims.variables, dims.constraints);
-        let to_i32 = |v: usize| i32::try_from(v).map_err(|_| SolveStatus::Failed);
-        let mut p = Problem::fallback(nlp).ok_or(SolveStatus::Failed)?;
-
-        check_bounds_and_start(&p.x_l, &p.x_u, &p.g_l, &p.g_u, &p.x0)?;
-
-        let jac = nlp.jacobian_structure();
-        if jac.len() != dims.jacobian_nonzeros || jac.iter().any(|&(r, c)| r >= m || c >= n) {
-            return Err(SolveStatus::Failed);
+/// The result at the last iterate pounce reported (the start when it
+/// reported none), its objective and violation measured on the NLP when given.
+fn finish(
+    problem: &Snapshot,
+    nlp: Option<&mut dyn Nlp>,
+    status: SolveStatus,
+    record: Record,
+    iterations: usize,
+) -> Solution {
+    let (n, m) = (problem.n, problem.m);
+    let fit = |v: Vec<f64>, len: usize| if v.len() == len { v } else { vec![0.0; len] };
+    let (x, multipliers, reported_objective) = match record.last {
+        Some(it) if it.x.len() == n => {
+            let multipliers = Multipliers {
+                constraints: fit(it.lambda, m),
+                lower: fit(it.z_l, n),
+                upper: fit(it.z_u, n),
+            };
+            (it.x, multipliers, it.objective)
         }
-        to_i32(jac.len())?;
-        p.jac_rows = jac.iter().map(|&(r, _)| r as i32).collect();
-        p.jac_cols = jac.iter().map(|&(_, c)| c as i32).collect();
-
-        let hess = match (options.hessian.wants_exact(), nlp.hessian_structure()) {
-            (true, Some(h)) => Some(h),
-            _ => None,
-        };
-        if let Some(h) = hess {
-            if h.len() != dims.hessian_nonzeros || h.iter().any(|&(r, c)| r >= n || c >= n) {
-                return Err(SolveStatus::Failed);
-            }
-            to_i32(h.len())?;
-            // An upper-triangle entry is the same number as its mirror.
-            p.hess_rows = h.iter().map(|&(r, c)| r.max(c) as i32).collect();
-            p.hess_cols = h.iter().map(|&(r, c)| r.min(c) as i32).collect();
-            p.exact_hessian = true;
-        }
-
-        p.warm_start = options
-            .warm_start
-            .as_ref()
-            .filter(|w| {
-                w.constraint_multipliers.len() == m
-                    && w.bound_multipliers_lower.len() == n
-                    && w.bound_multipliers_upper.len() == n
-                    && [
-                        &w.constraint_multipliers,
-                        &w.bound_multipliers_lower,
-                        &w.bound_multipliers_upper,
-                    ]
-                    .iter()
-                    .all(|v| v.iter().all(|x| x.is_finite()))
-            })
-            .cloned();
-        Ok(p)
-    }
-
-    /// Bounds and initial point only; enough to report an unsolved problem.
-    /// `None` when the sizes exceed what pounce can index (i32), so absurd
-    /// dimensions are never allocated.
-    fn fallback(nlp: &dyn Nlp) -> Option<Self> {
-        let dims = nlp.dims();
-        let (n, m) = (dims.variables, dims.constraints);
-        if i32::try_from(n).is_err() || i32::try_from(m).is_err() {
-            return None;
-        }
-        let mut p = Problem {
-            n,
-            m,
-            x_l: vec![f64::NEG_INFINITY; n],
-            x_u: vec![f64::INFINITY; n],
-            g_l: vec![f64::NEG_INFINITY; m],
-            g_u: vec![f64::INFINITY; m],
-            x0: vec![0.0; n],
-            jac_rows: Vec::new(),
-            jac_cols: Vec::new(),
-            hess_rows: Vec::new(),
-            hess_cols: Vec::new(),
-            exact_hessian: false,
-            warm_start: None,
-        };
-        nlp.bounds(&mut p.x_l, &mut p.x_u, &mut p.g_l, &mut p.g_u);
-        nlp.initial_point(&mut p.x0);
-        Some(p)
-    }
-
-    /// The result for a problem the solver never ran on.
-    fn unsolved(&self, nlp: &mut dyn Nlp, status: SolveStatus) -> Solution {
-        self.finish(Some(nlp), status, Record::default(), 0, 0.0)
-    }
-
-    /// Assembles the result from the best iterate pounce reported, and
-    /// measures objective and violation there ourselves (when `nlp` is given).
-    fn finish(
-        &self,
-        nlp: Option<&mut dyn Nlp>,
-        status: SolveStatus,
-        record: Record,
-        iterations: usize,
-        solve_seconds: f64,
-    ) -> Solution {
-        let (n, m) = (self.n, self.m);
-        let fit = |v: Vec<f64>, len: usize| if v.len() == len { v } else { vec![0.0; len] };
-        let (x, lambda, z_l, z_u, reported_obj) = match record.last {
-            Some(it) if it.x.len() == n => (
-                it.x,
-                fit(it.lambda, m),
-                fit(it.z_l, n),
-                fit(it.z_u, n),
-                it.objective,
-            ),
-            _ => (
-                self.x0.clone(),
-                vec![0.0; m],
-                vec![0.0; n],
-                vec![0.0; n],
-                f64::NAN,
-            ),
-        };
-        let (objective, constraint_violation) = match nlp {
-            Some(nlp) => {
-                let violation = violation_at(nlp, &x, &self.x_l, &self.x_u, &self.g_l, &self.g_u);
-                (nlp.objective(&x).unwrap_or(reported_obj), violation)
-            }
-            None => (reported_obj, f64::INFINITY),
-        };
-        Solution {
-            status,
-            x,
-            constraint_multipliers: lambda,
-            bound_multipliers_lower: z_l,
-            bound_multipliers_upper: z_u,
-            objective,
-            iterations,
-            constraint_violation,
-            solve_seconds,
-        }
-    }
+        _ => (problem.x0.clone(), Multipliers::zeros(n, m), f64::NAN),
+    };
+    problem.finish(nlp, status, x, multipliers, iterations, reported_objective)
 }
 
 /// Lifetime-erased pointers to the caller's borrows of the NLP and observer.
@@ -459,7 +324,7 @@ struct Adapter {
 }
 
 impl Adapter {
-    fn new(p: &Problem, options: &SolverOptions, slot: Rc<Cell<Option<Borrows>>>) -> Self {
+    fn new(p: &Snapshot, options: &SolverOptions, slot: Rc<Cell<Option<Borrows>>>) -> Self {
         let sentinel = |v: &[f64]| -> Vec<f64> {
             v.iter()
                 .map(|&b| {
@@ -471,6 +336,8 @@ impl Adapter {
                 })
                 .collect()
         };
+        // The structures fit in i32 (`Snapshot::check`).
+        let hess = p.hessian.as_deref().unwrap_or(&[]);
         Adapter {
             n: p.n,
             m: p.m,
@@ -479,11 +346,12 @@ impl Adapter {
             g_l: sentinel(&p.g_l),
             g_u: sentinel(&p.g_u),
             x0: p.x0.clone(),
-            jac_rows: p.jac_rows.clone(),
-            jac_cols: p.jac_cols.clone(),
-            hess_rows: p.hess_rows.clone(),
-            hess_cols: p.hess_cols.clone(),
-            exact_hessian: p.exact_hessian,
+            jac_rows: p.jacobian.iter().map(|&(r, _)| r as i32).collect(),
+            jac_cols: p.jacobian.iter().map(|&(_, c)| c as i32).collect(),
+            // An upper-triangle entry is the same number as its mirror.
+            hess_rows: hess.iter().map(|&(r, c)| r.max(c) as i32).collect(),
+            hess_cols: hess.iter().map(|&(r, c)| r.min(c) as i32).collect(),
+            exact_hessian: p.hessian.is_some(),
             warm_start: p.warm_start.clone(),
             stop: options.stop.clone(),
             slot,
@@ -543,7 +411,7 @@ fn fill_structure(irow: &mut [i32], jcol: &mut [i32], rows: &[i32], cols: &[i32]
 
 impl TNLP for Adapter {
     fn get_nlp_info(&mut self) -> Option<NlpInfo> {
-        // Sizes were checked to fit in i32 by `Problem::read`.
+        // Sizes were checked to fit in i32 by `Snapshot::check`.
         Some(NlpInfo {
             n: i32::try_from(self.n).ok()?,
             m: i32::try_from(self.m).ok()?,

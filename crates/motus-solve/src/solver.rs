@@ -280,47 +280,6 @@ pub trait NlpSolver {
     ) -> Solution;
 }
 
-/// What every backend refuses before it starts: a NaN bound or a non-finite
-/// start fails, crossed bounds (a lower above its upper) are infeasible.
-pub(crate) fn check_bounds_and_start(
-    x_l: &[f64],
-    x_u: &[f64],
-    g_l: &[f64],
-    g_u: &[f64],
-    x0: &[f64],
-) -> Result<(), SolveStatus> {
-    if [x_l, x_u, g_l, g_u]
-        .iter()
-        .any(|b| b.iter().any(|v| v.is_nan()))
-        || x0.iter().any(|v| !v.is_finite())
-    {
-        return Err(SolveStatus::Failed);
-    }
-    let crossed = |lo: &[f64], up: &[f64]| lo.iter().zip(up).any(|(l, u)| l > u);
-    if crossed(x_l, x_u) || crossed(g_l, g_u) {
-        return Err(SolveStatus::LocallyInfeasible);
-    }
-    Ok(())
-}
-
-/// The violation of `x_l <= x <= x_u` and `g_l <= g(x) <= g_u` at a returned
-/// `x`, measured on the NLP itself rather than trusted from a backend:
-/// infinite when g cannot be evaluated there.
-pub(crate) fn violation_at(
-    nlp: &mut dyn Nlp,
-    x: &[f64],
-    x_l: &[f64],
-    x_u: &[f64],
-    g_l: &[f64],
-    g_u: &[f64],
-) -> f64 {
-    let mut g = vec![0.0; g_l.len()];
-    match nlp.constraints(x, &mut g) {
-        Ok(()) => max_violation(x, x_l, x_u, &g, g_l, g_u),
-        Err(_) => f64::INFINITY,
-    }
-}
-
 /// Max violation of `x_l <= x <= x_u` and `g_l <= g <= g_u`.
 ///
 /// Non-finite values count as infinitely violated, so a NaN can never read
