@@ -17,6 +17,8 @@
 //! * [`pounce`]: [`PounceSolver`], the interior-point backend (pure-Rust IPOPT).
 //! * [`condensed`]: the KKT backend that condenses slack rows onto a dense
 //!   Schur complement (Bunch-Kaufman), with FERAL's sparse factor behind it.
+//! * [`settings`]: [`SolverSettings`], the backend and options a task file or
+//!   command line chooses, validated in one place.
 //! * [`check`]: [`check_derivatives`], finite-difference verification of the
 //!   gradient, the full Jacobian (including structural zeros) and the Hessian.
 //!
@@ -68,6 +70,7 @@ mod frontend;
 pub mod ipm;
 pub mod nlp;
 pub mod pounce;
+pub mod settings;
 pub mod solver;
 
 pub use auto::AutoSolver;
@@ -75,6 +78,7 @@ pub use check::{check_derivatives, CheckOptions, DerivativeReport, EntryError, P
 pub use ipm::InteriorPoint;
 pub use nlp::{EvalError, Nlp, NlpDims};
 pub use pounce::PounceSolver;
+pub use settings::{Backend, SettingsError, SolverSettings};
 pub use solver::{
     HessianMode, IterationInfo, LinearSolver, NlpSolver, Solution, SolveStatus, SolverOptions,
     WarmStart,

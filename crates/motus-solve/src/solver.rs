@@ -4,12 +4,15 @@
 //! swapped (or mocked in tests) without touching them.
 
 use crate::nlp::Nlp;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 /// Which Hessian of the Lagrangian the solver uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum HessianMode {
     /// The NLP's exact Hessian where it offers one ([`Nlp::hessian_structure`]),
     /// [`HessianMode::Lbfgs`] otherwise.
@@ -27,10 +30,21 @@ impl HessianMode {
     pub fn wants_exact(self) -> bool {
         self != Self::Lbfgs
     }
+
+    /// The name in task files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Exact => "exact",
+            Self::Lbfgs => "lbfgs",
+        }
+    }
 }
 
 /// How the interior-point method factors its KKT systems.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum LinearSolver {
     /// The condensed dense factor where inequality rows over a small dense rest
     /// dominate the system ([`crate::condensed`]), FERAL's sparse factor otherwise.
@@ -38,6 +52,16 @@ pub enum LinearSolver {
     Auto,
     /// Always FERAL's sparse factor.
     Sparse,
+}
+
+impl LinearSolver {
+    /// The name in task files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Sparse => "sparse",
+        }
+    }
 }
 
 /// Multipliers from a previous solve of a related problem, so a re-solve
