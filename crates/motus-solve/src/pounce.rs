@@ -64,9 +64,8 @@ impl NlpSolver for PounceSolver {
             return problem.without_variables(nlp, options);
         }
         let mut app = IpoptApplication::new();
-        // FERAL's rayon-parallel factor costs more in thread wake-ups than it
-        // saves on KKT systems of this size: serial was 25 % faster on the arm
-        // (N = 50 to 1000) and no slower on the 30-DOF reach.
+        // FERAL's serial factor: on KKT systems of this size the parallel one
+        // costs more in thread wake-ups than it saves (docs/performance.md).
         let linear_solver = options.linear_solver;
         app.set_linear_backend_factory(Box::new(move |_| match linear_solver {
             LinearSolver::Auto => Box::new(CondensedKkt::new()),
