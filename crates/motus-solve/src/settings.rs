@@ -17,7 +17,8 @@ use thiserror::Error;
 pub use crate::solver::{HessianMode, LinearSolver};
 
 /// The most iterations a setting may ask for: far beyond any solve that
-/// makes progress, and small enough for a filter of one entry per iteration.
+/// makes progress, and within the room the interior-point method's filters
+/// reserve (one entry per iteration), so its iterations never allocate.
 pub const MAX_ITERATIONS: usize = 1_000_000;
 
 /// Which NLP solver runs.

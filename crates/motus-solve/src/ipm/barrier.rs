@@ -63,7 +63,7 @@ impl Barrier {
             mu,
             mu_max: 1e3 * mu.max(1.0),
             free_mode: true,
-            progress: Filter::with_capacity(max_iterations.saturating_add(1)),
+            progress: Filter::for_iterations(max_iterations),
             affine: Direction::new(layout),
             centered: Direction::new(layout),
             corrected: Direction::new(layout),

@@ -29,11 +29,17 @@ pub(super) struct Filter {
     entries: Vec<(f64, f64)>,
 }
 
+/// The most entries a filter reserves room for: at least the iteration limit
+/// that [`crate::settings::SolverSettings`] accepts, so that no validated
+/// solve grows one.
+const MAX_RESERVED: usize = 1 << 20;
+
 impl Filter {
-    /// Room for `capacity` entries; a filter gains at most one per iteration.
-    pub fn with_capacity(capacity: usize) -> Self {
+    /// Room for the entries of `iterations` iterations (a filter gains at most
+    /// one per iteration), up to [`MAX_RESERVED`]; beyond, it grows.
+    pub fn for_iterations(iterations: usize) -> Self {
         Self {
-            entries: Vec::with_capacity(capacity),
+            entries: Vec::with_capacity(iterations.min(MAX_RESERVED) + 1),
         }
     }
 
@@ -124,7 +130,7 @@ impl LineSearch {
     pub fn new(layout: &Layout, max_iterations: usize) -> Self {
         let (n, m) = (layout.n, layout.m);
         Self {
-            filter: Filter::with_capacity(max_iterations.saturating_add(1)),
+            filter: Filter::for_iterations(max_iterations),
             theta_max: 0.0,
             theta_min: 0.0,
             trial: Trial {
