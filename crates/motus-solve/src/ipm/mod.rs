@@ -9,14 +9,14 @@
 //! The algorithm is IPOPT's (Waechter and Biegler, Math. Program. 106, 2006),
 //! in modules at its seams:
 //!
-//! * [`start`]: bound push, slacks, warm-start or least-squares multipliers;
-//! * [`scaling`]: gradient-based scaling and the scaled evaluations;
-//! * [`kkt`]: the Newton system, its inertia correction and its solves;
-//! * [`barrier`]: the barrier parameter (quality function with a Mehrotra
+//! * `start`: bound push, slacks, warm-start or least-squares multipliers;
+//! * `scaling`: gradient-based scaling and the scaled evaluations;
+//! * `kkt`: the Newton system, its inertia correction and its solves;
+//! * `barrier`: the barrier parameter (quality function with a Mehrotra
 //!   corrector candidate, monotone fallback);
-//! * [`line_search`]: the filter line search with second-order corrections;
-//! * [`convergence`]: the scaled optimality error and the termination tests;
-//! * [`layout`] and [`iterate`]: the unknowns, their bounds and the iterate.
+//! * `line_search`: the filter line search with second-order corrections;
+//! * `convergence`: the scaled optimality error and the termination tests;
+//! * `layout` and `iterate`: the unknowns, their bounds and the iterate.
 //!
 //! It is leaner where that buys speed on optimal-control transcriptions: the
 //! slacks are eliminated so the KKT system is quasi-definite and factored by
