@@ -75,29 +75,35 @@ fn usage_errors_exit_2_and_help_exits_0() {
     let invalid: &[(&[&str], &str)] = &[
         (
             &["--time-limit=-1"],
-            "--time-limit must be a positive number",
+            "`method.time_limit` (--time-limit -1 on the command line): must be a positive",
         ),
         (
             &["--time-limit", "nan"],
-            "--time-limit must be a positive number",
+            "`method.time_limit` (--time-limit NaN on the command line): must be a positive",
         ),
-        (&["--tolerance", "0"], "--tolerance must be positive"),
-        (&["--tolerance", "inf"], "--tolerance must be positive"),
+        (
+            &["--tolerance", "0"],
+            "`method.tolerance` (--tolerance 0 on the command line): must be positive",
+        ),
+        (
+            &["--tolerance", "inf"],
+            "`method.tolerance` (--tolerance inf on the command line): must be positive",
+        ),
         (
             &["--intervals", "200000"],
-            "--intervals 200000 is more than 100000",
+            "`method.intervals` (--intervals 200000 on the command line): 200000 is more than 100000",
         ),
         (
             &["--intervals", "1"],
-            "(with --intervals 1 from the command line): `intervals` must be at least 2",
+            "`method.intervals` (--intervals 1 on the command line): must be at least 2",
         ),
         (
             &["--discretization", "bspline", "--control-points", "3"],
-            "`control_points` must be at least 4",
+            "`method.control_points` (--control-points 3 on the command line): must be at least 4",
         ),
         (
             &["--formulation", "sve", "--intervals", "0"],
-            "`intervals` must be at least 1",
+            "`method.intervals` (--intervals 0 on the command line): must be at least 1",
         ),
     ];
     for (flags, message) in invalid {
@@ -492,9 +498,8 @@ fn compare_rejects_a_bad_method_before_solving_anything() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert_no_panic(&o);
-    assert!(e.contains("case1.toml: `method`"), "{e}");
-    assert!(e.contains("--discretization chebyshev"), "{e}");
-    assert!(e.contains("`intervals` must be at least 3"), "{e}");
+    assert!(e.contains("case1.toml: `method.intervals` (for dc chebyshev)"), "{e}");
+    assert!(e.contains("must be at least 3"), "{e}");
     assert!(!e.contains("solving"), "{e}");
     assert!(!csv.exists());
 }

@@ -13,8 +13,8 @@
 use motus_model::dynamics::{cholesky_solve, forward_dynamics, inverse_dynamics, mass_matrix};
 use motus_model::file::{build_model, parse_model_spec};
 use motus_model::{Data, Model};
-use motus_ocp::task::build_problem;
-use motus_ocp::{DiscretizationKind, Formulation, Problem, TaskSpec};
+use motus_ocp::task::{Method, MethodOverrides, Task};
+use motus_ocp::{DiscretizationKind, Formulation};
 use motus_solve::{PounceSolver, SolverOptions};
 use std::cell::RefCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -384,7 +384,7 @@ fn generate(rng: &mut Rng, src: &Sources) -> Case {
 
 /// Loads a case: `Ok(None)` for a model-only case that loaded, `Ok(Some(problem))` for
 /// a task that loaded, `Err` for an input error (the expected outcome of most mutants).
-fn load(case: &Case, dir: &Path) -> Result<Option<Problem>, String> {
+fn load(case: &Case, dir: &Path) -> Result<Option<Task>, String> {
     if let Some(m) = &case.model {
         std::fs::write(dir.join("arm.toml"), m).unwrap();
     }
@@ -402,20 +402,22 @@ fn load(case: &Case, dir: &Path) -> Result<Option<Problem>, String> {
             Ok(None)
         }
         Some(text) => {
-            let spec: TaskSpec = toml::from_str(text).map_err(|e| e.to_string())?;
-            let p = build_problem(&spec, "task.toml", dir).map_err(|e| e.to_string())?;
-            exercise_model(&p.model);
+            let p = Task::from_toml(text, "task.toml", dir, &MethodOverrides::default())
+                .map_err(|e| e.to_string())?;
+            exercise_model(&p.problem.model);
             Ok(Some(p))
         }
     }
 }
 
 /// Keeps the mutants fast: a huge N is valid input but makes a slow test.
-fn bound_size(p: &mut Problem, max_intervals: usize, rng: &mut Rng) {
-    if p.method.intervals > max_intervals {
-        p.method.intervals = 1 + rng.below(max_intervals);
+fn bound_size(p: &mut Task, max_intervals: usize, rng: &mut Rng) {
+    if p.method.intervals() > max_intervals {
+        p.method = p.method.with_intervals(1 + rng.below(max_intervals));
     }
-    p.method.shooting_substeps = p.method.shooting_substeps.min(8);
+    if let Method::Shooting { substeps, .. } = &mut p.method {
+        *substeps = (*substeps).min(8);
+    }
 }
 
 fn report(kind: &str, case: &Case, panics: &[String]) -> String {
@@ -450,7 +452,7 @@ fn mutated_input_files_never_panic_the_loaders() {
             Ok(None) => (true, false),
             Ok(Some(mut p)) => {
                 bound_size(&mut p, 400, &mut sub);
-                (true, motus_ocp::transcribe(p).is_ok())
+                (true, motus_ocp::transcribe(&p).is_ok())
             }
         });
         match outcome {
@@ -511,13 +513,19 @@ fn mutated_tasks_never_panic_the_solver() {
             .push(format!("solved as {} {}", f.as_str(), d.as_str()));
         let mut sub = Rng(rng.next());
         let (outcome, panics) = guarded(|| {
-            let Ok(Some(mut p)) = load(&case, dir.path()) else {
+            let Ok(Some(p)) = load(&case, dir.path()) else {
                 return (false, false);
             };
-            p.method.formulation = f;
-            p.method.discretization = d;
+            let overrides = MethodOverrides {
+                formulation: Some(f),
+                discretization: Some(d),
+                ..Default::default()
+            };
+            let Ok(mut p) = p.with_overrides(&overrides) else {
+                return (true, false);
+            };
             bound_size(&mut p, 40, &mut sub);
-            match motus_ocp::solve_problem(p, &PounceSolver, &options, None, &mut |_| {}) {
+            match motus_ocp::solve_problem(&p, &PounceSolver, &options, None, &mut |_| {}) {
                 Ok((o, _)) => {
                     // The outcome is usable whatever the status.
                     assert_eq!(o.trajectory.time.len(), o.trajectory.q.len());

@@ -741,6 +741,15 @@ pub fn forward_dynamics<'a, S: Real>(
     Ok(&data.qdd)
 }
 
+/// Whether the mass matrix at posture q is positive definite (by its Cholesky factor).
+pub fn check_mass_matrix(model: &Model, q: &[f64]) -> Result<(), SingularMassMatrix> {
+    let mut data = Data::<f64>::new(model);
+    let n = model.dof();
+    let mut m = mass_matrix(model, &mut data, q).to_vec();
+    let mut rhs = vec![1.0; n];
+    cholesky_solve(&mut m, n, &mut rhs)
+}
+
 /// Solves A x = b in place for symmetric positive definite A (row-major, overwritten by
 /// its Cholesky factor).
 pub fn cholesky_solve<S: Real>(

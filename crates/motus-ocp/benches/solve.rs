@@ -9,20 +9,22 @@
 //! against the cold solve of the same mesh.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-use motus_ocp::{load_task, solve_task, transcribe, DiscretizationKind, Formulation};
+use motus_ocp::task::{build_task, load_task, Task};
+use motus_ocp::{solve_task, transcribe, DiscretizationKind, Formulation};
 use motus_solve::{AutoSolver, HessianMode, Nlp, NlpSolver, PounceSolver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
 
-fn problem(case: &str, f: Formulation, d: DiscretizationKind, n: usize) -> motus_ocp::Problem {
+fn problem(case: &str, f: Formulation, d: DiscretizationKind, n: usize) -> Task {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../examples/arm/{case}.toml"));
-    let (_, mut p) = load_task(&path).expect("example");
-    p.method.formulation = f;
-    p.method.discretization = d;
-    p.method.intervals = n;
-    p.method.control_points = None;
-    p
+    let t = load_task(&path, &Default::default()).expect("example");
+    let mut spec = t.spec.clone();
+    spec.method.formulation = f;
+    spec.method.discretization = d;
+    spec.method.intervals = n;
+    spec.method.control_points = None;
+    build_task(spec, &t.file, &t.base).expect("example")
 }
 
 fn evaluations(c: &mut Criterion) {
@@ -34,9 +36,9 @@ fn evaluations(c: &mut Criterion) {
         let p = problem("case1", f, DiscretizationKind::CentralDifference, 50);
         // Building the transcription is part of every `solve` sample below.
         g.bench_function(BenchmarkId::new("build", name), |b| {
-            b.iter(|| transcribe(black_box(p.clone())).unwrap().0)
+            b.iter(|| transcribe(black_box(&p)).unwrap().0)
         });
-        let mut nlp = transcribe(p).unwrap().0;
+        let mut nlp = transcribe(&p).unwrap().0;
         let dims = nlp.dims();
         let x: Vec<f64> = nlp
             .initial_guess()
@@ -134,7 +136,7 @@ fn solves(c: &mut Criterion) {
                 }
                 let p = problem(case, f, d, n);
                 let mut options = SolverOptions::default();
-                if !transcribe(p.clone()).unwrap().0.has_exact_hessian() {
+                if !transcribe(&p).unwrap().0.has_exact_hessian() {
                     options.hessian = HessianMode::Lbfgs;
                 }
                 let solvers: [(&str, &dyn NlpSolver); 2] =
@@ -145,7 +147,7 @@ fn solves(c: &mut Criterion) {
                     // transcription is built outside the timed part.
                     g.bench_function(id, |b| {
                         b.iter_batched(
-                            || transcribe(p.clone()).unwrap().0,
+                            || transcribe(&p).unwrap().0,
                             |mut nlp| {
                                 let s = solver.solve(&mut nlp, &options, &mut |_| {});
                                 assert!(s.status.is_success());
@@ -172,15 +174,14 @@ fn staged(c: &mut Criterion) {
         let options = SolverOptions::default();
         g.bench_function(BenchmarkId::new(format!("cold/case1_{name}"), 1000), |b| {
             b.iter_batched(
-                || transcribe(p.clone()).unwrap().0,
+                || transcribe(&p).unwrap().0,
                 |mut nlp| AutoSolver.solve(&mut nlp, &options, &mut |_| {}).iterations,
                 BatchSize::LargeInput,
             )
         });
         g.bench_function(BenchmarkId::new(format!("auto/case1_{name}"), 1000), |b| {
             b.iter(|| {
-                let (o, _) =
-                    solve_task(p.clone(), &AutoSolver, &options, None, &mut |_| {}).unwrap();
+                let (o, _) = solve_task(&p, &AutoSolver, &options, None, &mut |_| {}).unwrap();
                 assert!(o.solution.status.is_success());
                 let meshes: Vec<usize> = o.stages.iter().map(|s| s.intervals).collect();
                 assert_eq!(meshes, [50, 100, 1000], "the default's stages");

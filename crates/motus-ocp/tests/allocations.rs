@@ -5,7 +5,7 @@
 //! observer calls, which come once per iteration. They include the
 //! transcription's evaluations.
 
-use motus_ocp::{load_task, Transcription};
+use motus_ocp::task::load_task;
 use motus_solve::{InteriorPoint, NlpSolver, SolveStatus, SolverOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -55,8 +55,8 @@ static COUNTING: Counting = Counting;
 #[test]
 fn case_1_iterations_allocate_nothing() {
     let task = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm/case1.toml");
-    let (_, problem) = load_task(&task).expect("case 1 loads");
-    let mut nlp = Transcription::new(problem).expect("case 1 transcribes");
+    let task = load_task(&task, &Default::default()).expect("case 1 loads");
+    let (mut nlp, _) = motus_ocp::transcribe(&task).expect("case 1 transcribes");
     let options = SolverOptions::default();
     // Room for every report, so that recording one allocates nothing.
     let mut seen = Vec::with_capacity(options.max_iterations + 1);

@@ -4,8 +4,8 @@ mod common;
 
 use common::{pairs, problem};
 use motus_ocp::blocks::Derivatives;
-use motus_ocp::task::build_problem;
-use motus_ocp::{solve_problem, transcribe, DiscretizationKind, Formulation, TaskSpec};
+use motus_ocp::task::{MethodOverrides, Task};
+use motus_ocp::{solve_problem, transcribe, DiscretizationKind, Formulation};
 use motus_solve::{check_derivatives, AutoSolver, CheckOptions, SolverOptions};
 
 /// A unit mass on a prismatic joint, |F| <= 1, rest to rest over a distance of 1:
@@ -20,7 +20,7 @@ torque_limits = [-1.0, 1.0]
 link = { mass = 1.0, inertia = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] }
 "#;
 
-fn slider_task(formulation: &str, discretization: &str) -> motus_ocp::Problem {
+fn slider_task(formulation: &str, discretization: &str) -> Task {
     let task = format!(
         r#"
 model = "slider.toml"
@@ -55,8 +55,14 @@ fn double_integrator_minimum_time_is_bang_bang_with_the_known_switch() {
         ("sve", "cd"),
     ] {
         let p = slider_task(f, d);
-        let (o, _) =
-            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
+        let (o, _) = solve_problem(
+            &p,
+            &AutoSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
         assert!(
             o.solution.status.is_success(),
             "{f}-{d}: {:?}",
@@ -95,9 +101,15 @@ fn perturbed(x: &[f64]) -> Vec<f64> {
 fn exact_jacobians_and_hessians_match_finite_differences_for_every_pair() {
     for case in ["2", "3r"] {
         for (f, d) in pairs() {
-            let mut p = problem(case, f, d, Some(8));
-            p.method.control_points = Some(7);
-            let mut nlp = transcribe(p).unwrap().0;
+            let overrides = MethodOverrides {
+                formulation: Some(f),
+                discretization: Some(d),
+                intervals: Some(8),
+                control_points: Some(7),
+                ..Default::default()
+            };
+            let p = common::task(&format!("arm/case{case}.toml"), &overrides);
+            let mut nlp = transcribe(&p).unwrap().0;
             let x = perturbed(nlp.initial_guess());
             let options = CheckOptions {
                 hessian: nlp.has_exact_hessian(),
@@ -125,8 +137,14 @@ fn results_are_deterministic() {
             DiscretizationKind::BSpline,
             Some(30),
         );
-        let (o, _) =
-            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
+        let (o, _) = solve_problem(
+            &p,
+            &AutoSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
         o.solution.x
     };
     let a = run();
@@ -169,9 +187,11 @@ term = "joint_displacement"
         for f in ["di", "dc"] {
             for d in ["cd", "hermite", "bspline", "chebyshev"] {
                 let text = format!("model = \"{model}\"\n{time}{terms}\n[method]\nformulation = \"{f}\"\ndiscretization = \"{d}\"\nintervals = 4\ncontrol_points = 5\n");
-                let spec: TaskSpec = toml::from_str(&text).unwrap();
-                let p = build_problem(&spec, "structured.toml", std::path::Path::new(".")).unwrap();
-                let mut nlp = transcribe(p).unwrap().0;
+                let here = std::path::Path::new(".");
+                let p =
+                    Task::from_toml(&text, "structured.toml", here, &MethodOverrides::default())
+                        .unwrap();
+                let mut nlp = transcribe(&p).unwrap().0;
                 assert!(
                     nlp.blocks_with(Derivatives::Structured) > 0,
                     "{model} {f}-{d}: the structured path is not used"

@@ -21,7 +21,7 @@ fn default_mesh(d: DiscretizationKind) -> Option<usize> {
 fn check_case(case: &str) {
     let reference = converged(case);
     for (f, d) in pairs() {
-        let o = solve(problem(case, f, d, default_mesh(d)));
+        let o = solve(&problem(case, f, d, default_mesh(d)));
         assert!(
             o.solution.status.is_success(),
             "{case} {f:?} {d:?}: {:?}",
@@ -95,9 +95,11 @@ fn refined_meshes_converge_to_within_0_05_percent() {
                 100,
             ),
         ] {
-            let mut p = problem(case, f, d, Some(n));
-            p.method.control_points = None; // default: N / 2 + 3, refined with the mesh
-            let o = solve(p);
+            // Control points by default: N / 2 + 3, refined with the mesh.
+            let p = common::edited(&problem(case, f, d, Some(n)), |s| {
+                s.method.control_points = None
+            });
+            let o = solve(&p);
             assert!(
                 o.solution.status.is_success(),
                 "case {case} {f:?} {d:?} N={n}: {:?}",
@@ -128,7 +130,7 @@ fn central_differences_match_casadi_at_the_same_mesh() {
             continue;
         }
         let case = run["case"].as_str().unwrap();
-        let o = solve(problem(
+        let o = solve(&problem(
             case,
             Formulation::DifferentialInclusion,
             DiscretizationKind::CentralDifference,
@@ -146,7 +148,7 @@ fn central_differences_match_casadi_at_the_same_mesh() {
 #[test]
 fn variable_and_constraint_counts_follow_table_4() {
     for n in [10, 50] {
-        let o = solve(problem(
+        let o = solve(&problem(
             "1",
             Formulation::DifferentialInclusion,
             DiscretizationKind::CentralDifference,
@@ -157,7 +159,7 @@ fn variable_and_constraint_counts_follow_table_4() {
             (2 * n + 7, 2 * n + 6),
             "DI-CD N={n}"
         );
-        let o = solve(problem(
+        let o = solve(&problem(
             "1",
             Formulation::DirectCollocation,
             DiscretizationKind::CentralDifference,
@@ -168,16 +170,16 @@ fn variable_and_constraint_counts_follow_table_4() {
             (4 * n + 9, 2 * n + 6),
             "DC-CD N={n}"
         );
-        let mut p = problem(
+        let p = problem(
             "1",
             Formulation::DifferentialInclusion,
             DiscretizationKind::BSpline,
             Some(n),
         );
-        p.method.control_points = Some(8);
-        let o = solve(p);
+        let p = common::edited(&p, |s| s.method.control_points = Some(8));
+        let o = solve(&p);
         assert_eq!(o.variables, 2 * 8 + 1, "DI-B-spline variables 2 nct + 1");
-        let o = solve(problem(
+        let o = solve(&problem(
             "1",
             Formulation::StateElimination,
             DiscretizationKind::CentralDifference,
@@ -189,7 +191,7 @@ fn variable_and_constraint_counts_follow_table_4() {
 
 #[test]
 fn case1_torques_are_bang_bang() {
-    let o = solve(problem(
+    let o = solve(&problem(
         "1",
         Formulation::DifferentialInclusion,
         DiscretizationKind::CentralDifference,
@@ -237,7 +239,7 @@ fn case3r_reaches_the_unique_optimum() {
         }
         // The file's mesh (N = 50) for every discretization: Chebyshev point blocks
         // couple all 51 nodes, and their exact Hessian over (q, q', q'') keeps it solvable.
-        let o = solve(problem("3r", f, d, None));
+        let o = solve(&problem("3r", f, d, None));
         assert!(
             o.solution.status.is_success(),
             "3r {f:?} {d:?}: {:?}",
@@ -254,7 +256,7 @@ fn case3r_reaches_the_unique_optimum() {
 
 #[test]
 fn case3_tracks_the_line_exactly() {
-    let o = solve(problem(
+    let o = solve(&problem(
         "3",
         Formulation::DifferentialInclusion,
         DiscretizationKind::CentralDifference,
@@ -279,8 +281,8 @@ fn optimal_torques_replayed_by_forward_simulation_reach_the_target_better_with_f
             DiscretizationKind::CentralDifference,
             Some(n),
         );
-        let model = p.model.clone();
-        let o = solve(p);
+        let model = p.problem.model.clone();
+        let o = solve(&p);
         let traj = &o.trajectory;
         let mut data = motus_model::Data::<f64>::new(&model);
         let (mut q, mut qd) = (vec![0.0, -2.0], vec![0.0, 0.0]);
@@ -348,7 +350,7 @@ fn condensed_and_sparse_kkt_factors_take_the_same_path() {
                 ..SolverOptions::default()
             };
             let p = problem(case, f, d, None);
-            let (o, _) = solve_problem(p, &PounceSolver, &options, None, &mut |_| {}).unwrap();
+            let (o, _) = solve_problem(&p, &PounceSolver, &options, None, &mut |_| {}).unwrap();
             assert!(o.solution.status.is_success(), "{case} {f:?} {d:?}");
             o
         };

@@ -10,8 +10,7 @@ use motus_ocp::blocks::collision::CollisionBlock;
 use motus_ocp::blocks::kinematic::KinematicWork;
 use motus_ocp::blocks::{Block, InputMap, LocalForm, Workspace};
 use motus_ocp::geometry::*;
-use motus_ocp::task::build_problem;
-use motus_ocp::TaskSpec;
+use motus_ocp::task::Task;
 use num_dual::{Dual64, HyperDual64};
 use std::path::Path;
 use std::sync::Arc;
@@ -535,8 +534,8 @@ radius = 0.05
 }
 
 fn upper_body_block(obstacles: &[Obstacle], mixed: bool) -> CollisionBlock {
-    let spec: TaskSpec = toml::from_str(TASK).unwrap();
-    let problem = Arc::new(build_problem(&spec, "test", Path::new(".")).unwrap());
+    let task = Task::from_toml(TASK, "test", Path::new("."), &Default::default()).unwrap();
+    let problem = task.problem;
     let model = &problem.model;
     let n = model.dof();
     // Identity, or q_j = 0.75 x_j + 0.25 x_{n+j} (two variables per joint).
@@ -772,7 +771,9 @@ fn closed_form_block_derivatives_equal_the_generic_ad() {
 #[test]
 fn closed_form_target_derivatives_equal_the_generic_ad() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/upper-body/reach.toml");
-    let (_, problem) = motus_ocp::load_task(&path).unwrap();
+    let problem = motus_ocp::load_task(&path, &Default::default())
+        .unwrap()
+        .problem;
     let model = problem.model.clone();
     let n = model.dof();
     let block = motus_ocp::blocks::target::TargetBlock {

@@ -6,18 +6,19 @@ mod common;
 
 use common::{example, problem, reference_json};
 use motus_ocp::strategy::guess::{ik_posture, target_miss, GuessError};
+use motus_ocp::task::{load_task, Task};
 use motus_ocp::task::{Continuation, GuessChoice};
-use motus_ocp::{load_task, solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
-use motus_ocp::{transcribe, Problem, Start, Transcription, TranscriptionError};
+use motus_ocp::{solve_problem, solve_task, DiscretizationKind, Formulation, Outcome};
+use motus_ocp::{transcribe, Start, Transcription, TranscriptionError};
 use motus_solve::{AutoSolver, PounceSolver, SolverOptions};
 
-fn reach() -> Problem {
-    load_task(&example("upper-body/reach.toml")).unwrap().1
+fn reach() -> Task {
+    load_task(&example("upper-body/reach.toml"), &Default::default()).unwrap()
 }
 
-fn solve_from(p: Problem, start: Option<&motus_ocp::Samples>) -> Outcome {
+fn solve_from(t: Task, start: Option<&motus_ocp::Samples>) -> Outcome {
     solve_task(
-        p,
+        &t,
         &AutoSolver,
         &SolverOptions::default(),
         start,
@@ -29,11 +30,12 @@ fn solve_from(p: Problem, start: Option<&motus_ocp::Samples>) -> Outcome {
 
 #[test]
 fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
-    let p = reach();
-    let q = ik_posture(&p, &PounceSolver).expect("the reach target is reachable");
-    assert!(target_miss(&p, &q) < 1e-6, "miss {}", target_miss(&p, &q));
+    let t = reach();
+    let p = &t.problem;
+    let q = ik_posture(p, &PounceSolver).expect("the reach target is reachable");
+    assert!(target_miss(p, &q) < 1e-6, "miss {}", target_miss(p, &q));
     assert!(
-        target_miss(&p, &p.q0) > 0.1,
+        target_miss(p, &p.q0) > 0.1,
         "the start posture is not at the target"
     );
     for (j, joint) in p.model.joints.iter().enumerate() {
@@ -47,13 +49,13 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
         );
     }
     // The default guess of the transcription ends at that posture.
-    let (nlp, _) = transcribe(p.clone()).unwrap();
+    let (nlp, _) = transcribe(&t).unwrap();
     let samples = nlp.trajectory(nlp.initial_guess(), 11);
     let end = samples.q.last().unwrap();
     assert!(
-        target_miss(&p, end) < 1e-6,
+        target_miss(p, end) < 1e-6,
         "guess ends {}",
-        target_miss(&p, end)
+        target_miss(p, end)
     );
     for (a, b) in samples.q[0].iter().zip(&p.q0) {
         assert!((a - b).abs() < 1e-12, "the guess starts at q0");
@@ -70,17 +72,17 @@ fn unreachable_target_within_the_joint_limits_is_an_error() {
         DiscretizationKind::CentralDifference,
         None,
     );
-    p.q_final = None;
-    let hand = p.model.point_index("hand").unwrap();
-    p.final_points = vec![(hand, [0.05, 0.0, 0.0])];
-    match ik_posture(&p, &PounceSolver) {
+    p.problem.q_final = None;
+    let hand = p.problem.model.point_index("hand").unwrap();
+    p.problem.final_points = vec![(hand, [0.05, 0.0, 0.0])];
+    match ik_posture(&p.problem, &PounceSolver) {
         Err(GuessError::Ik { miss, .. }) => assert!(miss > 1e-3, "miss {miss}"),
         other => panic!("expected an IK error, got {other:?}"),
     }
     // `auto` falls back to the linear guess; `ik` insists.
-    assert!(transcribe(p.clone()).is_ok());
-    p.method.guess = GuessChoice::Ik;
-    let err = transcribe(p).err().expect("the IK guess fails");
+    assert!(transcribe(&p).is_ok());
+    p.strategy.guess = GuessChoice::Ik;
+    let err = transcribe(&p).err().expect("the IK guess fails");
     assert!(err.to_string().contains("guess = \"linear\""), "{err}");
 }
 
@@ -88,7 +90,7 @@ fn unreachable_target_within_the_joint_limits_is_an_error() {
 fn reach_converges_faster_from_the_ik_guess() {
     let ik = solve_from(reach(), None);
     let mut p = reach();
-    p.method.guess = GuessChoice::Linear;
+    p.strategy.guess = GuessChoice::Linear;
     let linear = solve_from(p, None);
     assert!(ik.solution.status.is_success(), "{:?}", ik.solution.status);
     assert!(
@@ -186,9 +188,10 @@ fn warm_start_reproduces_the_previous_trajectory() {
         Some(30),
     );
     let o = solve_from(p.clone(), None);
-    let mut finer = p.clone();
-    finer.method.intervals = 60;
-    let nlp = Transcription::new(finer.clone(), Start::Trajectory(&o.trajectory)).unwrap();
+    let finer = p.method.with_intervals(60);
+    let hessian = p.solver.hessian;
+    let start = Start::Trajectory(&o.trajectory);
+    let nlp = Transcription::new(p.problem.clone(), finer, hessian, start).unwrap();
     let x = nlp.initial_guess().to_vec();
     let again = nlp.trajectory(&x, o.trajectory.time.len());
     assert!((nlp.final_time(&x) - o.final_time).abs() < 1e-12);
@@ -202,7 +205,7 @@ fn warm_start_reproduces_the_previous_trajectory() {
         ..Default::default()
     };
     assert!(matches!(
-        Transcription::new(finer, Start::Trajectory(&bad)),
+        Transcription::new(p.problem.clone(), finer, hessian, Start::Trajectory(&bad)),
         Err(TranscriptionError::Start(_))
     ));
 }
@@ -215,7 +218,7 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
         DiscretizationKind::CentralDifference,
         Some(200),
     );
-    p.method.continuation = Continuation::Meshes(vec![25, 50, 100]);
+    p.strategy.continuation = Continuation::Meshes(vec![25, 50, 100]);
     let o = solve_from(p, None);
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
     assert_eq!(
@@ -245,9 +248,9 @@ fn continuation_solves_case2_with_direct_collocation_at_200_intervals() {
         DiscretizationKind::CentralDifference,
         Some(10),
     );
-    single.method.continuation = Continuation::Meshes(vec![5]);
+    single.strategy.continuation = Continuation::Meshes(vec![5]);
     let (s, _) = solve_problem(
-        single,
+        &single,
         &AutoSolver,
         &SolverOptions::default(),
         None,
@@ -272,27 +275,28 @@ fn free_variables(nlp: &Transcription) -> Vec<bool> {
 /// told apart by their times (or order).
 #[test]
 fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
-    let mut tasks: Vec<Problem> = Vec::new();
+    let mut tasks: Vec<Task> = Vec::new();
     for (f, d) in common::pairs() {
         let n = if d == DiscretizationKind::Chebyshev {
             8
         } else {
             12
         };
-        let mut p = problem("2", f, d, Some(n));
-        p.method.control_points = None;
+        let p = common::edited(&problem("2", f, d, Some(n)), |s| {
+            s.method.control_points = None
+        });
         tasks.push(p);
     }
     for name in [
         "upper-body/reach-around-obstacle.toml",
         "upper-body/reach.toml",
     ] {
-        tasks.push(load_task(&example(name)).unwrap().1);
+        tasks.push(load_task(&example(name), &Default::default()).unwrap());
     }
     for p in tasks {
-        let label = format!("{:?} {:?}", p.method.formulation, p.method.discretization);
-        let a = transcribe(p.clone()).unwrap().0;
-        let b = transcribe(p).unwrap().0;
+        let label = format!("{:?}", p.method);
+        let a = transcribe(&p).unwrap().0;
+        let b = transcribe(&p).unwrap().0;
         let (n, m) = (a.variables(), a.constraint_count());
         assert_eq!(
             (a.variable_sites().len(), a.row_sites().len()),
@@ -348,8 +352,8 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
         ),
         (Formulation::DirectCollocation, DiscretizationKind::Hermite),
     ] {
-        let a = transcribe(problem("2", f, d, Some(12))).unwrap().0;
-        let b = transcribe(problem("2", f, d, Some(24))).unwrap().0;
+        let a = transcribe(&problem("2", f, d, Some(12))).unwrap().0;
+        let b = transcribe(&problem("2", f, d, Some(24))).unwrap().0;
         let reaction = |free: &[bool]| -> Vec<f64> {
             free.iter().map(|&v| if v { 0.0 } else { 1e3 }).collect()
         };
@@ -372,7 +376,7 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
         }
     }
     // Another scheme gives no multipliers.
-    let a = transcribe(problem(
+    let a = transcribe(&problem(
         "1",
         Formulation::DirectCollocation,
         DiscretizationKind::Hermite,
@@ -380,7 +384,7 @@ fn multipliers_moved_onto_the_same_mesh_are_unchanged() {
     ))
     .unwrap()
     .0;
-    let b = transcribe(problem(
+    let b = transcribe(&problem(
         "1",
         Formulation::DifferentialInclusion,
         DiscretizationKind::Hermite,
@@ -407,7 +411,7 @@ fn continuation_carries_the_multipliers_to_the_fine_mesh() {
     ] {
         let fine = || {
             let mut p = problem("1", f, DiscretizationKind::CentralDifference, Some(400));
-            p.method.continuation = Continuation::Meshes(Vec::new());
+            p.strategy.continuation = Continuation::Meshes(Vec::new());
             p
         };
         let cold = solve_from(fine(), None);
@@ -463,7 +467,7 @@ fn auto_continuation_solves_the_fine_mesh_cold_when_a_state_constraint_is_active
     // the guess, so it is the cold solve itself, after the coarse probe.
     let f = Formulation::DifferentialInclusion;
     let mut cold = problem("2", f, DiscretizationKind::CentralDifference, Some(400));
-    cold.method.continuation = Continuation::Meshes(Vec::new());
+    cold.strategy.continuation = Continuation::Meshes(Vec::new());
     let cold = solve_from(cold, None);
     let auto = solve_from(
         problem("2", f, DiscretizationKind::CentralDifference, Some(400)),
@@ -476,9 +480,15 @@ fn auto_continuation_solves_the_fine_mesh_cold_when_a_state_constraint_is_active
     // The activity test itself, on the two coarse optima.
     for (case, active) in [("1", false), ("2", true)] {
         let mut p = problem(case, f, DiscretizationKind::CentralDifference, Some(50));
-        p.method.continuation = Continuation::Meshes(Vec::new());
-        let (o, mut nlp) =
-            solve_task(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
+        p.strategy.continuation = Continuation::Meshes(Vec::new());
+        let (o, mut nlp) = solve_task(
+            &p,
+            &AutoSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
         assert_eq!(
             nlp.state_constraint_active(&o.solution.x).unwrap(),
             active,
@@ -552,7 +562,7 @@ fn auto_continuation_stages_fine_central_difference_meshes_by_tenfold_refinement
         "a start trajectory"
     );
     let mut listed = p(f, cd);
-    listed.method.continuation = Continuation::Meshes(vec![]);
+    listed.strategy.continuation = Continuation::Meshes(vec![]);
     assert!(auto_coarse_meshes(&listed, false).is_empty());
 
     // Case 1 DI-CD at N = 1000: 50, 100, 1000, each from the previous; the fine stage

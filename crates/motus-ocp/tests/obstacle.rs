@@ -33,7 +33,7 @@ name = "hand"
 link = "elbow"
 "#;
 
-fn task(formulation: &str, discretization: &str) -> motus_ocp::Problem {
+fn task(formulation: &str, discretization: &str) -> motus_ocp::task::Task {
     let text = format!(
         r#"
 model = "arm.toml"
@@ -65,7 +65,8 @@ control_points = 15
 #[test]
 fn the_forearm_keeps_its_margin_from_the_obstacle() {
     for (f, d) in [("di", "bspline"), ("di", "cd"), ("dc", "hermite")] {
-        let p = task(f, d);
+        let t = task(f, d);
+        let p = &t.problem;
         assert_eq!(p.collisions.len(), 1);
         let model = p.model.clone();
         let CollisionCheck::LinkObstacle {
@@ -76,8 +77,14 @@ fn the_forearm_keeps_its_margin_from_the_obstacle() {
         else {
             panic!("expected a link-obstacle check")
         };
-        let (o, _) =
-            solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
+        let (o, _) = solve_problem(
+            &t,
+            &AutoSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
         assert!(
             o.solution.status.is_success(),
             "{f}-{d}: {:?}",
@@ -101,7 +108,7 @@ fn the_forearm_keeps_its_margin_from_the_obstacle() {
 
 #[test]
 fn collision_rows_have_exact_derivatives() {
-    let mut nlp = motus_ocp::transcribe(task("di", "bspline")).unwrap().0;
+    let mut nlp = motus_ocp::transcribe(&task("di", "bspline")).unwrap().0;
     let x: Vec<f64> = nlp
         .initial_guess()
         .iter()

@@ -6,27 +6,22 @@ use motus_model::Model;
 use motus_ocp::blocks::ad::{LocalFunction, Scratch};
 use motus_ocp::blocks::collision::CollisionBlock;
 use motus_ocp::geometry::CollisionCheck;
-use motus_ocp::{load_task, solve_task, Outcome, Problem};
+use motus_ocp::task::{load_task, Task};
+use motus_ocp::{solve_task, Outcome};
 use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-fn example(name: &str) -> Problem {
+fn example(name: &str) -> Task {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples/upper-body")
         .join(format!("{name}.toml"));
-    load_task(&path).unwrap().1
+    load_task(&path, &Default::default()).unwrap()
 }
 
-fn solve(p: &Problem) -> Outcome {
-    let (o, nlp) = solve_task(
-        p.clone(),
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
+fn solve(t: &Task) -> Outcome {
+    let (o, nlp) =
+        solve_task(t, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
     assert!(nlp.has_exact_hessian());
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
     o
@@ -34,7 +29,8 @@ fn solve(p: &Problem) -> Outcome {
 
 /// The end-effector targets are reached and the motion ends at rest (to `tolerance`,
 /// m and rad/s).
-fn assert_targets_reached_at_rest(p: &Problem, o: &Outcome, tolerance: f64) {
+fn assert_targets_reached_at_rest(t: &Task, o: &Outcome, tolerance: f64) {
+    let p = &t.problem;
     let model = &p.model;
     let tr = &o.trajectory;
     let mut data = motus_model::Data::<f64>::new(model);
@@ -78,7 +74,8 @@ fn assert_limits_hold(model: &Model, o: &Outcome, q_tolerance: f64) {
 }
 
 /// The smallest clearance to the task's obstacles over the sampled motion, m.
-fn obstacle_clearance(p: &Problem, o: &Outcome) -> f64 {
+fn obstacle_clearance(t: &Task, o: &Outcome) -> f64 {
+    let p = &t.problem;
     let model = &p.model;
     let block = CollisionBlock {
         model: Arc::clone(model),
@@ -105,15 +102,15 @@ fn obstacle_clearance(p: &Problem, o: &Outcome) -> f64 {
 fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
     let reach = example("reach");
     assert!(
-        !reach.collisions.is_empty(),
+        !reach.problem.collisions.is_empty(),
         "the model's self-collision pairs are enforced"
     );
     let o = solve(&reach);
     assert_targets_reached_at_rest(&reach, &o, 1e-6);
-    assert_limits_hold(&reach.model, &o, 1e-3);
+    assert_limits_hold(&reach.problem.model, &o, 1e-3);
 
     let around = example("reach-around-obstacle");
-    let margin = around.collision_margin;
+    let margin = around.problem.collision_margin;
     assert!(margin > 0.0);
     let free_clearance = obstacle_clearance(&around, &o);
     // The ball sits where the free reach's hand passes.
@@ -123,7 +120,7 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
     );
     let oa = solve(&around);
     assert_targets_reached_at_rest(&around, &oa, 1e-6);
-    assert_limits_hold(&around.model, &oa, 1e-3);
+    assert_limits_hold(&around.problem.model, &oa, 1e-3);
     // First without the ball, then with it.
     assert_eq!(oa.stages.len(), 2);
     assert!(!oa.stages[0].obstacles && oa.stages[1].obstacles);
@@ -137,7 +134,7 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
 #[test]
 fn minimum_time_reach_is_limited_by_the_model() {
     let p = example("reach-min-time");
-    let motus_ocp::task::FinalTime::Free { lower, upper, .. } = p.time else {
+    let motus_ocp::task::FinalTime::Free { lower, upper, .. } = p.problem.time else {
         panic!("free final time");
     };
     let o = solve(&p);
@@ -145,7 +142,7 @@ fn minimum_time_reach_is_limited_by_the_model() {
     // (velocities of about 10 rad/s).
     assert_targets_reached_at_rest(&p, &o, 1e-4);
     // A 0.11 s motion on 20 intervals: up to 2 mrad past a limit between points.
-    assert_limits_hold(&p.model, &o, 5e-3);
+    assert_limits_hold(&p.problem.model, &o, 5e-3);
     // Strictly inside the time bounds, faster than the 1 s reach: some torque or
     // velocity limit is what stops it.
     assert!(o.final_time > lower * 1.1 && o.final_time < 0.5 * upper.min(1.0));
@@ -155,7 +152,7 @@ fn minimum_time_reach_is_limited_by_the_model() {
         .iter()
         .zip(&o.trajectory.qd)
         .any(|(tau, qd)| {
-            p.model.joints.iter().enumerate().any(|(j, joint)| {
+            p.problem.model.joints.iter().enumerate().any(|(j, joint)| {
                 tau[j] >= 0.99 * joint.tau_upper
                     || tau[j] <= 0.99 * joint.tau_lower
                     || qd[j].abs() >= 0.99 * joint.velocity_limit
@@ -166,15 +163,14 @@ fn minimum_time_reach_is_limited_by_the_model() {
 
 #[test]
 fn lift_and_place_carries_the_box_to_the_shelf() {
-    let p = example("lift-and-place");
+    let t = example("lift-and-place");
+    let p = &t.problem;
     assert_eq!(p.loads.len(), 2);
     assert!(p.loads.iter().all(|l| l.force[2] < 0.0));
-    let o = solve(&p);
-    assert_targets_reached_at_rest(&p, &o, 1e-6);
+    let o = solve(&t);
+    assert_targets_reached_at_rest(&t, &o, 1e-6);
     assert_limits_hold(&p.model, &o, 1e-3);
     // Holding the box still at the start costs more torque than holding the arms.
-    let mut no_load = p.clone();
-    no_load.loads.clear();
     let mut data = motus_model::Data::<f64>::new(&p.model);
     let zeros = vec![0.0; p.model.dof()];
     let q0 = &o.trajectory.q[0];

@@ -9,6 +9,8 @@
 //! * [`plot`] — SVG and PNG figures ([`plot_result`]);
 //! * [`export`] — [`write_csv`], [`write_opensim_mot`], [`write_bvh`];
 //! * [`animate`] — [`write_animation_html`];
+//! * [`solved`] — [`result_file`], the result file of a solve;
+//! * [`states`] — recorded motions as tables (the states CSV of `inverse-dynamics`);
 //! * [`table`] — [`comparison_markdown`], [`comparison_csv`].
 //!
 //! Library code never prints and never panics on bad input: every failure is a
@@ -21,6 +23,8 @@ pub mod export;
 mod kinematics;
 pub mod plot;
 pub mod result;
+pub mod solved;
+pub mod states;
 pub mod table;
 
 pub use animate::write_animation_html;
@@ -30,6 +34,7 @@ pub use result::{
     read_result_dir, write_atomically, write_result_dir, ObjectiveTermValue, ResultFile,
     Trajectory, RESULT_FILE, TRAJECTORY_FILE,
 };
+pub use solved::{outcome_message, result_file};
 pub use table::{comparison_csv, comparison_markdown, ComparisonRow};
 
 /// Something went wrong reading, checking or writing a file; `file` names it.

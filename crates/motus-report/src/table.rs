@@ -140,3 +140,95 @@ pub fn comparison_csv(rows: &[ComparisonRow]) -> String {
     }
     out
 }
+
+/// What a pair's variables are, for the table's Variables column: T when the final
+/// time is free, then the joint profiles' parameters (q, q and qd for Hermite, the
+/// control points P_q for B-splines) and the torques (direct collocation, state
+/// variable elimination).
+pub fn variables_description(formulation: &str, discretization: &str, free_time: bool) -> String {
+    let t = if free_time { "T, " } else { "" };
+    let q = match discretization {
+        "hermite" => "q, qd",
+        "bspline" => "P_q",
+        _ => "q",
+    };
+    match formulation {
+        "sve" => format!("{t}tau"),
+        "dc" => format!("{t}{q}, tau"),
+        _ => format!("{t}{q}"),
+    }
+}
+
+/// The summary `motus model` prints: name, size and mass, then a line per joint (type,
+/// parent, link mass, limits, natural posture), the named points and the
+/// self-collision pairs.
+pub fn model_summary(model: &motus_model::Model) -> String {
+    use std::fmt::Write as _;
+    let n = model.dof();
+    let mut out = String::new();
+    let unactuated = model.joints.iter().filter(|j| !j.actuated).count();
+    let _ = writeln!(
+        out,
+        "model {} ({} DOF, {} unactuated, {} links with mass, total mass {:.3} kg)",
+        model.name,
+        n,
+        unactuated,
+        model.links.iter().filter(|l| l.mass > 0.0).count(),
+        model.total_mass()
+    );
+    if !model.description.is_empty() {
+        let _ = writeln!(out, "{}", model.description);
+    }
+    let _ = writeln!(out, "gravity {:?} m/s^2", model.gravity);
+    let _ = writeln!(
+        out,
+        "{:>3} {:<30} {:<9} {:<30} {:>8} {:>21} {:>9} {:>21} {:>8}",
+        "#", "joint", "type", "parent", "mass", "q limits", "qd max", "tau limits", "q_N"
+    );
+    let pair = |a: f64, b: f64| {
+        if a.is_finite() || b.is_finite() {
+            format!("[{a:.3}, {b:.3}]")
+        } else {
+            "none".into()
+        }
+    };
+    for (i, (j, l)) in model.joints.iter().zip(&model.links).enumerate() {
+        let parent = j
+            .parent
+            .map_or("base".to_string(), |p| model.joints[p].name.clone());
+        let kind = format!("{:?}", j.kind).to_lowercase();
+        let vel = if j.velocity_limit.is_finite() {
+            format!("{:.2}", j.velocity_limit)
+        } else {
+            "none".into()
+        };
+        let tau = if j.actuated {
+            pair(j.tau_lower, j.tau_upper)
+        } else {
+            "unactuated".into()
+        };
+        let _ = writeln!(
+            out,
+            "{i:>3} {:<30} {:<9} {:<30} {:>8.3} {:>21} {:>9} {:>21} {:>8.3}",
+            j.name,
+            kind,
+            parent,
+            l.mass,
+            pair(j.q_lower, j.q_upper),
+            vel,
+            tau,
+            j.q_natural
+        );
+    }
+    for p in &model.points {
+        let _ = writeln!(
+            out,
+            "point {} on {} at {:?} m",
+            p.name, model.joints[p.link].name, p.position
+        );
+    }
+    if !model.self_collision.is_empty() {
+        let _ = writeln!(out, "self-collision pairs: {}", model.self_collision.len());
+    }
+    out
+}

@@ -25,12 +25,15 @@ use std::f64::consts::PI;
 
 /// Which discretization.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum DiscretizationKind {
     #[serde(rename = "cd")]
+    #[cfg_attr(feature = "clap", value(name = "cd"))]
     CentralDifference,
     Hermite,
     #[serde(rename = "bspline")]
+    #[cfg_attr(feature = "clap", value(name = "bspline"))]
     BSpline,
     Chebyshev,
 }
@@ -164,12 +167,7 @@ impl Discretization {
         intervals: usize,
         control_points: usize,
     ) -> Result<Self, DiscretizationError> {
-        let min = match kind {
-            DiscretizationKind::CentralDifference => 2,
-            DiscretizationKind::Hermite => 1,
-            DiscretizationKind::BSpline => 1,
-            DiscretizationKind::Chebyshev => 3,
-        };
+        let min = Self::min_intervals(kind);
         if intervals < min {
             return Err(DiscretizationError::TooFewIntervals {
                 kind: kind.as_str(),
@@ -191,6 +189,16 @@ impl Discretization {
             }
             DiscretizationKind::Chebyshev => chebyshev(dof, intervals),
         })
+    }
+
+    /// The fewest intervals a scheme works on.
+    pub fn min_intervals(kind: DiscretizationKind) -> usize {
+        match kind {
+            DiscretizationKind::CentralDifference => 2,
+            DiscretizationKind::Hermite => 1,
+            DiscretizationKind::BSpline => 1,
+            DiscretizationKind::Chebyshev => 3,
+        }
     }
 
     /// Number of state-variable nodes per joint.

@@ -11,7 +11,7 @@
 //! stage starting from the previous stage's trajectory ([`crate::guess::warm_start`]),
 //! the usual remedy for a fine mesh that fails from a poor guess (Betts 2010, sec. 4.9),
 //! and, after a converged stage of the same scheme and obstacles, from its multipliers
-//! moved onto the new mesh ([`crate::sites`]), which the interior-point method takes as
+//! moved onto the new mesh ([`crate::transcription::sites`]), which the interior-point method takes as
 //! a warm start (small bound push and multiplier floor, so a small barrier parameter).
 //! With obstacles (and `method.obstacle_continuation`), a first stage on the first mesh
 //! leaves them out: its optimum is a far better start than a guess through an obstacle.
@@ -19,11 +19,10 @@
 //! ([`auto_coarse_meshes`]) and solves the fine mesh cold where a state constraint is
 //! active at the coarse optimum.
 
-use super::{solve_transcription, Outcome, SolveError, Stage};
+use super::{solve_transcription, transcription, Outcome, SolveError, Stage};
 use crate::discretization::DiscretizationKind;
-use crate::geometry::CollisionCheck;
 use crate::strategy::guess::{default_profile, GuessError};
-use crate::task::{Continuation, Formulation, Problem};
+use crate::task::{Continuation, Task};
 use crate::trajectory::{Profile, Samples, Start};
 use crate::transcription::Transcription;
 use motus_solve::{IterationInfo, NlpSolver, SolveStatus, SolverOptions, WarmStart};
@@ -40,28 +39,23 @@ const AUTO_REFINEMENT: usize = 10;
 /// intervals, without a start trajectory or obstacles (which have their own first
 /// stage), N = 50 and then N / 10, N / 100, ... where they exceed 50 (N = 1000: 50, 100).
 ///
-/// Measured on the arm's cases 1, 3 and 3r (DI and DC, N = 200 to 1000), the fine stage
-/// from the coarse solution takes 2 to 9 iterations where a cold solve takes 7 to 16,
-/// and fewer when the last refinement is at most 10x (case 1 DI-CD at N = 1000: 9 from
-/// N = 50, 5 from N = 100, which itself takes 4 from N = 50), so that the cost grows
-/// no faster than N. The first stage stays at 50: it is wasted where a state constraint turns
-/// out active, and case 2 takes 28 and 29 iterations there against 97 to 141 at 100.
-/// With Hermite, B-splines and Chebyshev the fine stage often took longer than a cold
-/// solve (case 1 DC-Hermite at N = 1000: 98 iterations in all against 51), so they are
-/// solved cold.
-pub fn auto_coarse_meshes(problem: &Problem, has_start: bool) -> Vec<usize> {
-    let m = &problem.method;
-    let eligible = m.continuation == Continuation::Auto
-        && m.discretization == DiscretizationKind::CentralDifference
-        && m.formulation != Formulation::StateElimination
-        && m.intervals >= AUTO_MIN_INTERVALS
+/// From a coarse solution the fine stage takes far fewer iterations than a cold solve
+/// on these meshes, and the cost grows no faster than N; the first stage stays at 50,
+/// where a wasted stage (a state constraint active) costs least; the other schemes'
+/// fine stages were often slower from a coarse solution than cold, so they are solved
+/// cold (figures in docs/performance.md).
+pub fn auto_coarse_meshes(task: &Task, has_start: bool) -> Vec<usize> {
+    let n = task.method.intervals();
+    let eligible = task.strategy.continuation == Continuation::Auto
+        && task.method.discretization() == Some(DiscretizationKind::CentralDifference)
+        && n >= AUTO_MIN_INTERVALS
         && !has_start
-        && !has_obstacles(problem);
+        && !task.problem.has_obstacles();
     if !eligible {
         return Vec::new();
     }
     let mut meshes = vec![AUTO_FIRST];
-    let mut k = m.intervals / AUTO_REFINEMENT;
+    let mut k = n / AUTO_REFINEMENT;
     let mut finer = Vec::new();
     while k > AUTO_FIRST {
         finer.push(k);
@@ -69,13 +63,6 @@ pub fn auto_coarse_meshes(problem: &Problem, has_start: bool) -> Vec<usize> {
     }
     meshes.extend(finer.into_iter().rev());
     meshes
-}
-
-fn has_obstacles(problem: &Problem) -> bool {
-    problem
-        .collisions
-        .iter()
-        .any(|c| matches!(c, CollisionCheck::LinkObstacle { .. }))
 }
 
 /// Solves a task as its method says: from `start` (a previous trajectory) or the
@@ -87,34 +74,33 @@ fn has_obstacles(problem: &Problem) -> bool {
 /// ([`Transcription::state_constraint_active`]). Once one is active (or a stage fails),
 /// the remaining coarse stages are skipped and the fine mesh is solved from the
 /// default guess: the multiplier of a state constraint can concentrate at the
-/// junctions of its arcs, which move on a finer mesh (case 2 at N = 1000, with
-/// |q2| <= 2 active: 111 fine-stage iterations from the N = 50 solution, 34 cold). If
-/// the fine solve does not succeed (and was not stopped), it is run again from the
-/// other start; every attempt is a [`Stage`].
+/// junctions of its arcs, which move on a finer mesh. If the fine solve does not
+/// succeed (and was not stopped), it is run again from the other start; every attempt
+/// is a [`Stage`].
 pub fn solve_task(
-    problem: Problem,
+    task: &Task,
     solver: &dyn NlpSolver,
     options: &SolverOptions,
     start: Option<&Samples>,
     observer: &mut dyn FnMut(&IterationInfo),
 ) -> Result<(Outcome, Transcription), SolveError> {
-    let auto_meshes = auto_coarse_meshes(&problem, start.is_some());
+    let auto_meshes = auto_coarse_meshes(task, start.is_some());
     let auto = !auto_meshes.is_empty();
     let coarse = if auto {
         auto_meshes
     } else {
-        problem.method.continuation.meshes().to_vec()
+        task.strategy.continuation.meshes().to_vec()
     };
     let mut meshes: Vec<(usize, bool)> = coarse
         .iter()
-        .chain([&problem.method.intervals])
+        .chain([&task.method.intervals()])
         .map(|&m| (m, true))
         .collect();
-    if has_obstacles(&problem) && problem.method.obstacle_continuation && start.is_none() {
+    if task.problem.has_obstacles() && task.strategy.obstacle_continuation && start.is_none() {
         meshes.insert(0, (meshes[0].0, false));
     }
     let mut stager = Stager {
-        problem: &problem,
+        task,
         solver,
         options,
         observer,
@@ -201,7 +187,7 @@ fn stopped(status: SolveStatus) -> bool {
 
 /// Runs the stages of one [`solve_task`] and keeps their record.
 struct Stager<'a, 'o> {
-    problem: &'a Problem,
+    task: &'a Task,
     solver: &'a dyn NlpSolver,
     options: &'a SolverOptions,
     observer: &'o mut dyn FnMut(&IterationInfo),
@@ -226,20 +212,27 @@ impl Stager<'_, '_> {
         previous: Option<&Samples>,
         warm: Option<(&Transcription, &WarmStart)>,
     ) -> Result<(Outcome, Transcription), SolveError> {
-        let p = stage_problem(self.problem, intervals, obstacles);
+        let task = self.task;
+        let p = if obstacles {
+            task.problem.clone()
+        } else {
+            task.problem.without_obstacles()
+        };
+        let method = task.method.with_intervals(intervals);
         let nlp = match previous {
-            Some(prev) => Transcription::new(p, Start::Trajectory(prev))?,
+            Some(prev) => transcription(task, p, method, Start::Trajectory(prev))?,
             None => {
                 let slot = usize::from(obstacles);
                 if self.profiles[slot].is_none() {
-                    let (profile, fallback) = default_profile(&p, p.method.solver.solver())?;
+                    let guess = task.strategy.guess;
+                    let (profile, fallback) = default_profile(&p, guess, task.solver.solver())?;
                     if self.stages.is_empty() {
                         self.first_fallback = fallback;
                     }
                     self.profiles[slot] = Some(profile);
                 }
                 let profile = self.profiles[slot].as_ref().expect("made above");
-                Transcription::new(p, Start::Profile(profile))?
+                transcription(task, p, method, Start::Profile(profile))?
             }
         };
         let mut opts = self.options.clone();
@@ -297,21 +290,17 @@ fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
     samples
 }
 
-/// The problem of one continuation stage: `intervals` intervals, the file's B-spline
-/// control points where they fit that mesh (else its default), the obstacles or not,
-/// no further stages.
-fn stage_problem(problem: &Problem, intervals: usize, obstacles: bool) -> Problem {
-    let mut p = problem.clone();
-    p.method.continuation = Continuation::Meshes(Vec::new());
-    if !obstacles {
-        p.collisions
-            .retain(|c| !matches!(c, CollisionCheck::LinkObstacle { .. }));
-    }
-    if intervals != p.method.intervals {
-        p.method.intervals = intervals;
-        if p.method.control_points.is_some_and(|k| k > intervals + 3) {
-            p.method.control_points = None;
-        }
-    }
-    p
+/// Fine meshes from which a continuation often converges where a direct solve does
+/// not (case 2 with direct collocation at N = 100 to 1000, failing from the guess,
+/// solved through halvings from about N / 8): N / 8, N / 4, N / 2 after a failed
+/// single solve of a collocation method on N >= 40, as a `--continuation` list.
+pub fn suggested_continuation(task: &Task, outcome: &Outcome) -> Option<String> {
+    let n = task.method.intervals();
+    let from_guess = matches!(
+        outcome.solution.status,
+        SolveStatus::LocallyInfeasible | SolveStatus::Failed | SolveStatus::MaxIterations
+    );
+    let collocation = task.method.discretization().is_some();
+    (from_guess && outcome.stages.is_empty() && n >= 40 && collocation)
+        .then(|| format!("{},{},{}", n / 8, n / 4, n / 2))
 }

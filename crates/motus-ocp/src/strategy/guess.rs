@@ -108,6 +108,7 @@ pub fn target_miss(p: &Problem, q: &[f64]) -> f64 {
 /// error. `solver` solves the IK.
 pub fn default_profile(
     p: &Problem,
+    guess: GuessChoice,
     solver: &dyn NlpSolver,
 ) -> Result<(Profile, Option<GuessError>), GuessError> {
     let linear = |end: Vec<f64>| Profile {
@@ -118,12 +119,12 @@ pub fn default_profile(
     if let Some(qf) = &p.q_final {
         return Ok((linear(qf.clone()), None));
     }
-    if p.method.guess == GuessChoice::Linear || p.final_points.is_empty() {
+    if guess == GuessChoice::Linear || p.final_points.is_empty() {
         return Ok((linear(p.q0.clone()), None));
     }
     let end = match ik_posture(p, solver) {
         Ok(q) => q,
-        Err(e) if p.method.guess == GuessChoice::Ik => return Err(e),
+        Err(e) if guess == GuessChoice::Ik => return Err(e),
         // `auto`: a task whose targets no posture reaches is the solver's to report.
         Err(e) => return Ok((linear(p.q0.clone()), Some(e))),
     };
@@ -390,8 +391,8 @@ mod tests {
     fn closed_form_ik_hessian_equals_the_generic_ad() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../examples/upper-body/reach-around-obstacle.toml");
-        let (_, p) = load_task(&path).expect("example task");
-        let mut nlp = IkNlp::new(&p);
+        let task = load_task(&path, &Default::default()).expect("example task");
+        let mut nlp = IkNlp::new(&task.problem);
         assert!(!nlp.rows.collisions.checks.is_empty() && !nlp.rows.points.is_empty());
         let n = nlp.n();
         let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();

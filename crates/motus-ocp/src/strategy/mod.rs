@@ -2,8 +2,12 @@
 //! transcription, and coarse-to-fine continuation over several meshes.
 //!
 //! * [`guess`]: the inverse-kinematics posture at the targets and the default profile;
-//! * [`continuation`]: [`solve_task`], the stages of a task's continuation.
+//! * [`continuation`]: [`solve_task`], the stages of a task's continuation;
+//! * [`compare`]: the formulation x discretization pairs of a task (Table 4);
+//! * [`check`]: exact derivatives against finite differences at the start.
 
+pub mod check;
+pub mod compare;
 pub mod continuation;
 pub mod guess;
 
@@ -18,11 +22,11 @@ pub enum SolveError {
     Guess(#[from] GuessError),
 }
 
-use crate::task::Problem;
+use crate::task::{Method, Problem, Task};
 use crate::trajectory::{Samples, Start};
 use crate::transcription::{Transcription, TranscriptionError};
 use guess::{default_profile, GuessError};
-use motus_solve::{IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
+use motus_solve::{Backend, IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
 
 /// The result of one solve.
 #[derive(Debug, Clone)]
@@ -75,22 +79,46 @@ impl Outcome {
     }
 }
 
-/// The transcription of `problem` on its own mesh, started from its default profile
-/// (the inverse-kinematics posture solved where the task asks for it), and why that
-/// profile is not the IK one `guess = "auto"` asked for, if so.
-pub fn transcribe(problem: Problem) -> Result<(Transcription, Option<GuessError>), SolveError> {
-    let (profile, fallback) = default_profile(&problem, problem.method.solver.solver())?;
-    Ok((
-        Transcription::new(problem, Start::Profile(&profile))?,
-        fallback,
-    ))
+/// The transcription of `problem` by `method` from `start`, with the exact Hessian
+/// as the task's settings ask; refuses `solver = "ipm"` where there is none.
+pub fn transcription(
+    task: &Task,
+    problem: Problem,
+    method: Method,
+    start: Start,
+) -> Result<Transcription, SolveError> {
+    let nlp = Transcription::new(problem, method, task.solver.hessian, start)?;
+    if task.solver.backend == Backend::Ipm && !nlp.has_exact_hessian() {
+        return Err(SolveError::Transcription(TranscriptionError::Unsupported(
+            "solver = \"ipm\" needs the exact Hessian, and this task uses L-BFGS \
+             (hessian = \"lbfgs\", or state variable elimination, or a block too \
+             large for the exact one); use solver = \"auto\" or \"pounce\""
+                .into(),
+        )));
+    }
+    Ok(nlp)
 }
 
-/// Builds the NLP on the problem's own mesh (ignoring `method.continuation`, see
-/// [`solve_task`]), from `start` or the default profile, solves it once and
-/// reconstructs the trajectory.
+/// The transcription of a task on its own mesh, started from its default profile (the
+/// inverse-kinematics posture solved where the task asks for it), and why that profile
+/// is not the IK one `guess = "auto"` asked for, if so.
+pub fn transcribe(task: &Task) -> Result<(Transcription, Option<GuessError>), SolveError> {
+    let (profile, fallback) =
+        default_profile(&task.problem, task.strategy.guess, task.solver.solver())?;
+    let nlp = transcription(
+        task,
+        task.problem.clone(),
+        task.method,
+        Start::Profile(&profile),
+    )?;
+    Ok((nlp, fallback))
+}
+
+/// Builds the NLP on the task's own mesh (ignoring its continuation, see
+/// [`solve_task`]), from `start` or the default profile, solves it once with `solver`
+/// and reconstructs the trajectory.
 pub fn solve_problem(
-    problem: Problem,
+    task: &Task,
     solver: &dyn NlpSolver,
     options: &SolverOptions,
     start: Option<&Samples>,
@@ -98,10 +126,15 @@ pub fn solve_problem(
 ) -> Result<(Outcome, Transcription), SolveError> {
     let (nlp, fallback) = match start {
         Some(samples) => (
-            Transcription::new(problem, Start::Trajectory(samples))?,
+            transcription(
+                task,
+                task.problem.clone(),
+                task.method,
+                Start::Trajectory(samples),
+            )?,
             None,
         ),
-        None => transcribe(problem)?,
+        None => transcribe(task)?,
     };
     let (mut outcome, nlp) = solve_transcription(nlp, solver, options, observer);
     outcome.guess_fallback = fallback;
@@ -128,7 +161,7 @@ pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
     let dims = nlp.dims();
     let x = solution.x.clone();
     let final_time = nlp.final_time(&x);
-    let samples_count = (10 * nlp.problem.method.intervals + 1).clamp(101, 2001);
+    let samples_count = (10 * nlp.method.intervals() + 1).clamp(101, 2001);
     let trajectory = nlp.trajectory(&x, samples_count);
     let objective_terms = nlp.objective_terms(&x);
     Outcome {

@@ -10,7 +10,7 @@ use crate::blocks::target::TargetBlock;
 use crate::blocks::{Block, InputMap, LocalForm};
 use crate::costs::Costs;
 use crate::discretization::{Discretization, LinearForm, PointForms};
-use crate::task::{FinalTime, Formulation, Problem, Term};
+use crate::task::{FinalTime, Method, Problem, Term};
 use motus_model::{ExternalForce, Model};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -87,13 +87,12 @@ fn slot(block: Box<dyn Block>, vars: Vec<usize>, rows: Vec<usize>) -> Slot {
     }
 }
 
-pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
+pub(super) fn lay_out(p: &Problem, method: &Method) -> Result<Laid, TranscriptionError> {
     let model: Arc<Model> = Arc::clone(&p.model);
     let loads: Arc<[ExternalForce]> = Arc::from(p.loads.as_slice());
     let costs = Arc::new(Costs::of_terms(&p.terms, &model, &p.initial_heights));
     let n = model.dof();
-    let method = &p.method;
-    let formulation = method.formulation;
+    let formulation = method.formulation();
     let free = p.free_time();
     let mut n_vars = 0;
     let time_var = if free {
@@ -136,7 +135,11 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
     let discretization;
     let layout;
 
-    if formulation == Formulation::StateElimination {
+    if let Method::Shooting {
+        intervals: nint,
+        substeps,
+    } = *method
+    {
         if p.acceleration_bound.is_some()
             || !p.point_bounds.is_empty()
             || !p.collisions.is_empty()
@@ -144,12 +147,6 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
         {
             return Err(TranscriptionError::Unsupported(
                 "state variable elimination supports joint-position path bounds only; velocity, acceleration and end-effector path bounds need dc or di".into(),
-            ));
-        }
-        let nint = method.intervals;
-        if nint < 1 {
-            return Err(TranscriptionError::Unsupported(
-                "`intervals` must be at least 1".into(),
             ));
         }
         let tau_offset = n_vars;
@@ -184,7 +181,7 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
             qd_final: p.qd_final.clone(),
             targets: p.final_points.clone(),
             intervals: nint,
-            substeps: method.shooting_substeps,
+            substeps,
             time: time_var,
             fixed_time: fixed_t,
             tau_offset,
@@ -204,9 +201,12 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
         }
         blocks.push(slot(Box::new(block), (0..n_vars).collect(), rows));
         discretization = None;
-    } else {
-        let kind = method.discretization;
-        let d = Discretization::new(kind, n, method.intervals, p.control_points())?;
+    } else if let Method::Collocation {
+        scheme, intervals, ..
+    } = *method
+    {
+        let control_points = method.control_points().unwrap_or(0);
+        let d = Discretization::new(scheme.kind(), n, intervals, control_points)?;
         let state_offset = n_vars;
         n_vars += d.state_variables;
         x_lower.resize(n_vars, f64::NEG_INFINITY);
@@ -223,7 +223,7 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
             var_sites.push(Site::path(family, d.node_times[m], node_weights[m]));
         }
         let points = d.points.len();
-        let (tau_offset, tau_count) = if formulation == Formulation::DirectCollocation {
+        let (tau_offset, tau_count) = if formulation == crate::Formulation::DirectCollocation {
             let off = n_vars;
             for (pf, &w) in d.points.iter().zip(&d.weights) {
                 for (j, &(lo, hi)) in p.torque_bounds.iter().enumerate() {
@@ -258,8 +258,9 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
         // Point blocks.
         let mut point_blocks: Vec<(PointBlock, Vec<usize>, Vec<usize>)> = Vec::new();
         for (k, pf) in d.points.iter().enumerate() {
-            let torques = formulation == Formulation::DifferentialInclusion && torque_limited;
-            let defects = formulation == Formulation::DirectCollocation;
+            let torques =
+                formulation == crate::Formulation::DifferentialInclusion && torque_limited;
+            let defects = formulation == crate::Formulation::DirectCollocation;
             let point_coords: Vec<(usize, usize)> = p
                 .point_bounds
                 .iter()
@@ -472,6 +473,8 @@ pub(super) fn lay_out(p: &Problem) -> Result<Laid, TranscriptionError> {
             }
         }
         discretization = Some(d);
+    } else {
+        unreachable!("a method is shooting or collocation");
     }
     debug_assert_eq!(x_lower.len(), n_vars);
     for (lo, hi) in x_lower.iter().zip(&x_upper) {

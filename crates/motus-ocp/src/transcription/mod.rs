@@ -24,8 +24,9 @@ mod start;
 use crate::blocks::{Block, Workspace};
 use crate::costs::Costs;
 use crate::discretization::{Discretization, DiscretizationKind};
-use crate::task::{Formulation, HessianChoice, Problem};
+use crate::task::{Formulation, Method, Problem};
 use crate::trajectory::Start;
+use motus_solve::HessianMode;
 use motus_solve::{EvalError, Nlp, NlpDims, WarmStart};
 use sites::{transfer, Site};
 use std::collections::HashMap;
@@ -112,6 +113,7 @@ struct Local {
 /// The transcribed problem, an [`Nlp`].
 pub struct Transcription {
     pub problem: Arc<Problem>,
+    pub method: Method,
     pub formulation: Formulation,
     /// The discretization (for state variable elimination: none).
     pub discretization: Option<Discretization>,
@@ -153,22 +155,29 @@ pub struct Transcription {
 }
 
 impl Transcription {
-    /// Lays out the NLP of `problem` with its method and starts it at `start`; solves
-    /// nothing.
-    pub fn new(problem: Problem, start: Start) -> Result<Self, TranscriptionError> {
+    /// Lays out the NLP of `problem` transcribed by `method`, with an exact Hessian as
+    /// `hessian` asks (`Auto`: where every block's is cheap), and starts it at `start`;
+    /// solves nothing.
+    pub fn new(
+        problem: Problem,
+        method: Method,
+        hessian: HessianMode,
+        start: Start,
+    ) -> Result<Self, TranscriptionError> {
         let problem = Arc::new(problem);
-        let laid = build::lay_out(&problem)?;
+        let laid = build::lay_out(&problem, &method)?;
         let x0 = start::initial_point(
             &problem,
             &laid.layout,
             laid.discretization.as_ref(),
-            problem.method.intervals,
+            method.intervals(),
             start,
             (&laid.x_lower, &laid.x_upper),
         )?;
         let (n_vars, n_cons) = (laid.x_lower.len(), laid.g_lower.len());
         let mut t = Transcription {
-            formulation: problem.method.formulation,
+            method,
+            formulation: method.formulation(),
             discretization: laid.discretization,
             layout: laid.layout,
             costs: laid.costs,
@@ -202,19 +211,11 @@ impl Transcription {
             problem,
         };
         debug_assert_eq!((t.var_sites.len(), t.row_sites.len()), (n_vars, n_cons));
-        t.build_structure();
-        if t.problem.method.solver == crate::task::SolverChoice::Ipm && !t.has_exact_hessian() {
-            return Err(TranscriptionError::Unsupported(
-                "solver = \"ipm\" needs the exact Hessian, and this task uses L-BFGS \
-                 (hessian = \"lbfgs\", or state variable elimination, or a block too \
-                 large for the exact one); use solver = \"auto\" or \"pounce\""
-                    .into(),
-            ));
-        }
+        t.build_structure(hessian);
         Ok(t)
     }
 
-    fn build_structure(&mut self) {
+    fn build_structure(&mut self, hessian: HessianMode) {
         let mut jac = Vec::new();
         for slot in &mut self.blocks {
             let ni = slot.vars.len();
@@ -243,10 +244,10 @@ impl Transcription {
         self.jac_structure = jac;
         self.cache_jac = vec![0.0; self.jac_structure.len()];
 
-        let exact = match self.problem.method.hessian {
-            HessianChoice::Exact => true,
-            HessianChoice::Lbfgs => false,
-            HessianChoice::Auto => {
+        let exact = match hessian {
+            HessianMode::Exact => true,
+            HessianMode::Lbfgs => false,
+            HessianMode::Auto => {
                 self.formulation != Formulation::StateElimination
                     && self.blocks.iter().all(|s| s.block.cheap_hessian())
             }
@@ -663,7 +664,7 @@ mod tests {
     use crate::blocks::point::PointBlock;
     use crate::blocks::point_derivatives::StructuredWork;
     use crate::blocks::Derivatives;
-    use crate::task::{build_problem, TaskSpec};
+    use crate::task::{build_task, TaskSpec};
     use std::any::Any;
     use std::path::PathBuf;
 
@@ -678,10 +679,11 @@ mod tests {
         let case1 = std::fs::read_to_string(dir.join("case1.toml")).expect("example");
         let effort = "[[objective]]\nterm = \"effort\"\nweight = 0.01\n\n[method]";
         let spec: TaskSpec = toml::from_str(&case1.replacen("[method]", effort, 1)).unwrap();
-        let mut p = build_problem(&spec, "case1.toml", &dir).expect("problem");
-        p.method.formulation = f;
-        p.method.intervals = intervals;
-        let (t, _) = crate::transcribe(p).expect("transcription");
+        let mut spec = spec;
+        spec.method.formulation = f;
+        spec.method.intervals = intervals;
+        let task = build_task(spec, "case1.toml", &dir).expect("task");
+        let (t, _) = crate::transcribe(&task).expect("transcription");
         let x = t
             .initial_guess()
             .iter()

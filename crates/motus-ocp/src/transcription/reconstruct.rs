@@ -52,7 +52,7 @@ impl Transcription {
             }
             None => {
                 // Integrate with a fine step and record the states at the sample times.
-                let nint = p.method.intervals;
+                let nint = self.method.intervals();
                 let tau_vars = self.tau_variables(x);
                 let node_s: Vec<f64> = (0..=nint).map(|i| i as f64 / nint as f64).collect();
                 let steps = (count - 1) * STEPS_PER_SAMPLE;

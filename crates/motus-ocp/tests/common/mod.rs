@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use motus_ocp::{load_task, solve_problem, DiscretizationKind, Formulation, Outcome, Problem};
+use motus_ocp::task::{load_task, MethodOverrides, Task};
+use motus_ocp::{solve_problem, DiscretizationKind, Formulation, Outcome};
 use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 
@@ -20,25 +21,38 @@ pub fn reference_json(name: &str) -> serde_json::Value {
     serde_json::from_str(&text).expect("reference JSON")
 }
 
+/// The arm's case `case` with formulation `f`, discretization `d` and, when given,
+/// `intervals`.
 pub fn problem(
     case: &str,
     f: Formulation,
     d: DiscretizationKind,
     intervals: Option<usize>,
-) -> Problem {
-    let (_, mut p) =
-        load_task(&example(&format!("arm/case{case}.toml"))).expect("example task loads");
-    p.method.formulation = f;
-    p.method.discretization = d;
-    if let Some(n) = intervals {
-        p.method.intervals = n;
-    }
-    p
+) -> Task {
+    let overrides = MethodOverrides {
+        formulation: Some(f),
+        discretization: Some(d),
+        intervals,
+        ..Default::default()
+    };
+    load_task(&example(&format!("arm/case{case}.toml")), &overrides).expect("example task loads")
 }
 
-/// Solves with the default solver, as `motus solve` does.
-pub fn solve(p: Problem) -> Outcome {
-    let (o, _) = solve_problem(p, &AutoSolver, &SolverOptions::default(), None, &mut |_| {})
+/// The task with its file edited by `edit`, validated again.
+pub fn edited(t: &Task, edit: impl FnOnce(&mut motus_ocp::TaskSpec)) -> Task {
+    let mut spec = t.spec.clone();
+    edit(&mut spec);
+    motus_ocp::task::build_task(spec, &t.file, &t.base).expect("edited task")
+}
+
+/// An example task with `overrides`.
+pub fn task(name: &str, overrides: &MethodOverrides) -> Task {
+    load_task(&example(name), overrides).expect("example task loads")
+}
+
+/// Solves once on the task's mesh with the default solver.
+pub fn solve(t: &Task) -> Outcome {
+    let (o, _) = solve_problem(t, &AutoSolver, &SolverOptions::default(), None, &mut |_| {})
         .expect("transcription");
     o
 }
@@ -62,7 +76,7 @@ pub fn pairs() -> Vec<(Formulation, DiscretizationKind)> {
 
 /// Writes `model_toml` as `model_file` into a fresh temporary directory and builds the
 /// task `task_toml` (which refers to the model by that file name) from there.
-pub fn problem_with_model_file(model_file: &str, model_toml: &str, task_toml: &str) -> Problem {
+pub fn problem_with_model_file(model_file: &str, model_toml: &str, task_toml: &str) -> Task {
     // One directory per call: tests run in parallel threads of one process, and two
     // writing the same file let one read it half-written.
     static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
@@ -73,6 +87,11 @@ pub fn problem_with_model_file(model_file: &str, model_toml: &str, task_toml: &s
     ));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join(model_file), model_toml).unwrap();
-    let spec: motus_ocp::TaskSpec = toml::from_str(task_toml).unwrap();
-    motus_ocp::task::build_problem(&spec, "test-task.toml", &dir).unwrap()
+    Task::from_toml(
+        task_toml,
+        "test-task.toml",
+        &dir,
+        &MethodOverrides::default(),
+    )
+    .unwrap()
 }

@@ -1,0 +1,546 @@
+//! The validated optimal control problem of eqs. (10)-(22): the model, the boundary
+//! conditions, the objective terms and the constraints, indices resolved and bounds
+//! intersected. The method that transcribes it is apart ([`super::method`]).
+
+use super::spec::{InitialSpec, TaskSpec, TermSpec};
+use super::{Ck, TaskError};
+use crate::geometry::CollisionCheck;
+use motus_model::{resolve_model, ExternalForce, Model};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Final time: fixed or free within bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FinalTime {
+    Fixed(f64),
+    Free { lower: f64, upper: f64, guess: f64 },
+}
+
+/// A validated objective term with indices resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Term {
+    Time,
+    Effort {
+        scale: Vec<f64>,
+    },
+    JointDisplacement {
+        weights: Vec<f64>,
+    },
+    DeltaPotentialEnergy,
+    Discomfort {
+        weights: Vec<f64>,
+    },
+    LineTracking {
+        point: usize,
+        from: [f64; 2],
+        to: [f64; 2],
+    },
+}
+
+impl Term {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Term::Time => "time",
+            Term::Effort { .. } => "effort",
+            Term::JointDisplacement { .. } => "joint_displacement",
+            Term::DeltaPotentialEnergy => "delta_potential_energy",
+            Term::Discomfort { .. } => "discomfort",
+            Term::LineTracking { .. } => "line_tracking",
+        }
+    }
+}
+
+/// A point bound resolved to indices: point, world axis 0..3, bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResolvedPointBound {
+    pub point: usize,
+    pub axis: usize,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// The validated optimal control problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub model: Arc<Model>,
+    pub time: FinalTime,
+    pub q0: Vec<f64>,
+    pub qd0: Vec<f64>,
+    pub q_final: Option<Vec<f64>>,
+    pub qd_final: Option<Vec<f64>>,
+    /// (point index, world target)
+    pub final_points: Vec<(usize, [f64; 3])>,
+    pub terms: Vec<(f64, Term)>,
+    /// Bounds on q_j(t) at every evaluation point: joint limits intersected with the task's bounds.
+    pub q_bounds: Vec<(f64, f64)>,
+    pub torque_bounds: Vec<(f64, f64)>,
+    pub velocity_bounds: Vec<f64>,
+    pub acceleration_bound: Option<f64>,
+    pub point_bounds: Vec<ResolvedPointBound>,
+    pub loads: Vec<ExternalForce>,
+    /// Clearances to keep at every evaluation point (obstacles and self-collision pairs).
+    pub collisions: Vec<CollisionCheck>,
+    pub collision_margin: f64,
+    /// Heights of the link COMs at q0, for eq. (12).
+    pub initial_heights: Vec<f64>,
+}
+
+impl Problem {
+    pub fn free_time(&self) -> bool {
+        matches!(self.time, FinalTime::Free { .. })
+    }
+
+    /// The problem without its obstacles (the model's self-collision pairs kept).
+    pub fn without_obstacles(&self) -> Problem {
+        let mut p = self.clone();
+        p.collisions
+            .retain(|c| !matches!(c, CollisionCheck::LinkObstacle { .. }));
+        p
+    }
+
+    pub fn has_obstacles(&self) -> bool {
+        self.collisions
+            .iter()
+            .any(|c| matches!(c, CollisionCheck::LinkObstacle { .. }))
+    }
+}
+
+/// Validates the problem part of a parsed task against its model. `base` resolves a
+/// relative model path.
+pub(super) fn build_problem(spec: &TaskSpec, ck: &Ck, base: &Path) -> Result<Problem, TaskError> {
+    let file = ck.file;
+    let scale = match (spec.stature, spec.body_mass) {
+        (Some(h), Some(m)) => Some((h, m)),
+        (None, None) => None,
+        _ => return Err(ck.err("stature", "give both `stature` and `body_mass`, or neither")),
+    };
+    let model_ref = {
+        let p = base.join(&spec.model);
+        if p.exists() {
+            p.display().to_string()
+        } else {
+            spec.model.clone()
+        }
+    };
+    let model = resolve_model(&model_ref, scale).map_err(|source| TaskError::Model {
+        file: file.to_string(),
+        source,
+    })?;
+    let n = model.dof();
+
+    let time =
+        match (spec.time.duration, spec.time.lower, spec.time.upper) {
+            (Some(t), None, None) => {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(ck.err(
+                        "time.duration",
+                        format!("must be a positive number of seconds, got {t}"),
+                    ));
+                }
+                if spec.time.guess.is_some() {
+                    return Err(ck.err(
+                        "time.guess",
+                        "only a free final time (time.lower/upper) takes a guess",
+                    ));
+                }
+                FinalTime::Fixed(t)
+            }
+            (None, Some(lo), Some(hi)) => {
+                ck.finite("time.lower", &[lo])?;
+                ck.finite("time.upper", &[hi])?;
+                if lo <= 0.0 {
+                    return Err(ck.err("time.lower", format!("must be positive, got {lo}")));
+                }
+                if lo > hi {
+                    return Err(ck.err(
+                        "time.lower",
+                        format!("T^L = {lo} s is greater than T^U = {hi} s"),
+                    ));
+                }
+                let guess = spec.time.guess.unwrap_or(0.5 * (lo + hi));
+                if !(guess.is_finite() && guess >= lo && guess <= hi) {
+                    return Err(ck.err("time.guess", format!("{guess} s is outside [{lo}, {hi}]")));
+                }
+                FinalTime::Free {
+                    lower: lo,
+                    upper: hi,
+                    guess,
+                }
+            }
+            (Some(_), _, _) => return Err(ck.err(
+                "time",
+                "give either `duration` (fixed time) or `lower` and `upper` (free time), not both",
+            )),
+            _ => {
+                return Err(ck.err(
+                    "time",
+                    "give `duration` (fixed time) or both `lower` and `upper` (free time)",
+                ))
+            }
+        };
+
+    let initial = spec
+        .initial
+        .clone()
+        .unwrap_or(InitialSpec { q: None, qd: None });
+    let q0 = initial.q.unwrap_or_else(|| model.q_natural());
+    ck.per_joint("initial.q", &q0, n)?;
+    let qd0 = initial.qd.unwrap_or_else(|| vec![0.0; n]);
+    ck.per_joint("initial.qd", &qd0, n)?;
+    if let Some(q) = &spec.final_.q {
+        ck.per_joint("final.q", q, n)?;
+    }
+    if let Some(q) = &spec.final_.qd {
+        ck.per_joint("final.qd", q, n)?;
+    }
+
+    let c = &spec.constraints;
+    let mut q_bounds: Vec<(f64, f64)> = model
+        .joints
+        .iter()
+        .map(|j| {
+            if c.joint_limits {
+                (j.q_lower, j.q_upper)
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            }
+        })
+        .collect();
+    for (i, b) in c.joint_bounds.iter().enumerate() {
+        let key = format!("constraints.joint_bounds[{i}]");
+        let j = model.joint_index(&b.joint).ok_or_else(|| {
+            ck.err(
+                format!("{key}.joint"),
+                format!("unknown joint `{}`", b.joint),
+            )
+        })?;
+        let lo = b.lower.unwrap_or(f64::NEG_INFINITY);
+        let hi = b.upper.unwrap_or(f64::INFINITY);
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(ck.err(&key, format!("lower {lo} must not exceed upper {hi}")));
+        }
+        q_bounds[j] = (q_bounds[j].0.max(lo), q_bounds[j].1.min(hi));
+        if q_bounds[j].0 > q_bounds[j].1 {
+            return Err(ck.err(
+                &key,
+                format!(
+                    "contradicts the joint limits of `{}`: nothing is left between them",
+                    b.joint
+                ),
+            ));
+        }
+    }
+    let check_posture = |key: &str, q: &[f64]| -> Result<(), TaskError> {
+        for (j, (&v, &(lo, hi))) in q.iter().zip(&q_bounds).enumerate() {
+            if v < lo - 1e-12 || v > hi + 1e-12 {
+                return Err(ck.err(
+                    key,
+                    format!(
+                        "joint `{}` = {v} is outside its bounds [{lo}, {hi}]",
+                        model.joints[j].name
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    };
+    check_posture("initial.q", &q0)?;
+    if let Some(q) = &spec.final_.q {
+        check_posture("final.q", q)?;
+    }
+    let torque_bounds = model
+        .joints
+        .iter()
+        .map(|j| {
+            if c.torque_limits {
+                (j.tau_lower, j.tau_upper)
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            }
+        })
+        .collect();
+    let velocity_bounds: Vec<f64> = model
+        .joints
+        .iter()
+        .map(|j| {
+            if c.velocity_limits {
+                j.velocity_limit
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    for (j, (&v, &lim)) in qd0.iter().zip(&velocity_bounds).enumerate() {
+        if v.abs() > lim {
+            return Err(ck.err(
+                "initial.qd",
+                format!(
+                    "joint `{}` velocity {v} exceeds its limit {lim}",
+                    model.joints[j].name
+                ),
+            ));
+        }
+    }
+    if let Some(a) = c.acceleration_limit {
+        if !(a.is_finite() && a > 0.0) {
+            return Err(ck.err(
+                "constraints.acceleration_limit",
+                format!("must be positive, got {a}"),
+            ));
+        }
+    }
+
+    let find_point = |key: &str, name: &str| {
+        model.point_index(name).ok_or_else(|| {
+            let names: Vec<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
+            ck.err(
+                key,
+                format!(
+                    "unknown point `{name}` (the model has: {})",
+                    names.join(", ")
+                ),
+            )
+        })
+    };
+    let reach = reach_radius(&model);
+    let mut final_points = Vec::new();
+    for (i, t) in spec.final_.points.iter().enumerate() {
+        let key = format!("final.points[{i}]");
+        let p = find_point(&format!("{key}.point"), &t.point)?;
+        ck.finite(&format!("{key}.position"), &t.position)?;
+        let d = (t.position[0].powi(2) + t.position[1].powi(2) + t.position[2].powi(2)).sqrt();
+        if d > reach {
+            return Err(ck.err(
+                format!("{key}.position"),
+                format!("target is {d:.3} m from the base but the chain reaches at most {reach:.3} m: unreachable"),
+            ));
+        }
+        final_points.push((p, t.position));
+    }
+    let mut point_bounds = Vec::new();
+    for (i, b) in c.point_bounds.iter().enumerate() {
+        let key = format!("constraints.point_bounds[{i}]");
+        let point = find_point(&format!("{key}.point"), &b.point)?;
+        let axis = match b.axis.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            a => {
+                return Err(ck.err(
+                    format!("{key}.axis"),
+                    format!("must be \"x\", \"y\" or \"z\", got \"{a}\""),
+                ))
+            }
+        };
+        let lower = b.lower.unwrap_or(f64::NEG_INFINITY);
+        let upper = b.upper.unwrap_or(f64::INFINITY);
+        if lower.is_nan() || upper.is_nan() || lower > upper {
+            return Err(ck.err(&key, format!("lower {lower} must not exceed upper {upper}")));
+        }
+        point_bounds.push(ResolvedPointBound {
+            point,
+            axis,
+            lower,
+            upper,
+        });
+    }
+
+    let mut loads = Vec::new();
+    for (i, l) in spec.loads.iter().enumerate() {
+        let key = format!("loads[{i}]");
+        let link = model.joint_index(&l.link).ok_or_else(|| {
+            ck.err(
+                format!("{key}.link"),
+                format!("unknown joint/link `{}`", l.link),
+            )
+        })?;
+        ck.finite(&format!("{key}.point"), &l.point)?;
+        ck.finite(&format!("{key}.force"), &l.force)?;
+        loads.push(ExternalForce {
+            link,
+            point: l.point,
+            force: l.force,
+        });
+    }
+
+    for (i, o) in spec.obstacles.iter().enumerate() {
+        o.validate()
+            .map_err(|m| ck.err(format!("obstacles[{i}]"), m))?;
+    }
+    if !(c.collision_margin.is_finite() && c.collision_margin >= 0.0) {
+        return Err(ck.err(
+            "constraints.collision_margin",
+            format!(
+                "must be a non-negative distance in m, got {}",
+                c.collision_margin
+            ),
+        ));
+    }
+    if !spec.obstacles.is_empty() && model.links.iter().all(|l| l.shapes.is_empty()) {
+        return Err(ck.err(
+            "obstacles",
+            "the model has no collision shapes, so obstacles cannot be avoided",
+        ));
+    }
+    let mut collision_model = model.clone();
+    if !c.self_collision {
+        collision_model.self_collision.clear();
+    }
+    let collisions = crate::geometry::collision_checks(&collision_model, &spec.obstacles);
+
+    if spec.objective.is_empty() {
+        return Err(ck.err("objective", "needs at least one term"));
+    }
+    let mut data = motus_model::Data::<f64>::new(&model);
+    motus_model::dynamics::forward_kinematics(&model, &mut data, &q0);
+    let mut initial_heights = vec![0.0; n];
+    motus_model::dynamics::com_heights(&model, &data, &mut initial_heights);
+    let mut terms = Vec::new();
+    for (i, t) in spec.objective.iter().enumerate() {
+        let key = format!("objective[{i}]");
+        let weights_or_ones = |w: &Option<Vec<f64>>| -> Result<Vec<f64>, TaskError> {
+            match w {
+                Some(w) => {
+                    ck.per_joint(&format!("{key}.joint_weights"), w, n)?;
+                    Ok(w.clone())
+                }
+                None => Ok(vec![1.0; n]),
+            }
+        };
+        let (weight, term) = match t {
+            TermSpec::Time { weight } => {
+                if !matches!(time, FinalTime::Free { .. }) {
+                    return Err(ck.err(
+                        &key,
+                        "the `time` term needs a free final time (time.lower and time.upper)",
+                    ));
+                }
+                (*weight, Term::Time)
+            }
+            TermSpec::Effort { weight, normalized } => {
+                let scale = if *normalized {
+                    let mut s = Vec::with_capacity(n);
+                    for j in &model.joints {
+                        let m = j.tau_lower.abs().max(j.tau_upper.abs());
+                        if !m.is_finite() || m == 0.0 {
+                            return Err(ck.err(
+                                format!("{key}.normalized"),
+                                format!(
+                                    "joint `{}` has no finite torque limit to normalize by",
+                                    j.name
+                                ),
+                            ));
+                        }
+                        s.push(1.0 / m);
+                    }
+                    s
+                } else {
+                    vec![1.0; n]
+                };
+                (*weight, Term::Effort { scale })
+            }
+            TermSpec::JointDisplacement {
+                weight,
+                joint_weights,
+            } => (
+                *weight,
+                Term::JointDisplacement {
+                    weights: weights_or_ones(joint_weights)?,
+                },
+            ),
+            TermSpec::DeltaPotentialEnergy { weight } => (*weight, Term::DeltaPotentialEnergy),
+            TermSpec::Discomfort {
+                weight,
+                joint_weights,
+            } => {
+                for j in &model.joints {
+                    if !(j.q_lower.is_finite() && j.q_upper.is_finite()) || j.q_upper <= j.q_lower {
+                        return Err(ck.err(
+                            &key,
+                            format!(
+                                "discomfort needs finite joint limits; joint `{}` has none",
+                                j.name
+                            ),
+                        ));
+                    }
+                }
+                (
+                    *weight,
+                    Term::Discomfort {
+                        weights: weights_or_ones(joint_weights)?,
+                    },
+                )
+            }
+            TermSpec::LineTracking { weight, point } => {
+                let p = find_point(&format!("{key}.point"), point)?;
+                let qf = spec.final_.q.as_ref().ok_or_else(|| {
+                    ck.err(&key, "line tracking needs final.q to define the line's end")
+                })?;
+                let pt = &model.points[p];
+                let from = motus_model::dynamics::point_position(&data, pt.link, &pt.position).0;
+                let mut d2 = motus_model::Data::<f64>::new(&model);
+                motus_model::dynamics::forward_kinematics(&model, &mut d2, qf);
+                let to = motus_model::dynamics::point_position(&d2, pt.link, &pt.position).0;
+                if (to[0] - from[0]).abs() < 1e-9 {
+                    return Err(ck.err(
+                        &key,
+                        "the start and end points have the same x: y_des(x) is undefined",
+                    ));
+                }
+                (
+                    *weight,
+                    Term::LineTracking {
+                        point: p,
+                        from: [from[0], from[1]],
+                        to: [to[0], to[1]],
+                    },
+                )
+            }
+        };
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(ck.err(
+                format!("{key}.weight"),
+                format!("must be a non-negative number, got {weight}"),
+            ));
+        }
+        terms.push((weight, term));
+    }
+    Ok(Problem {
+        model: Arc::new(model),
+        time,
+        q0,
+        qd0,
+        q_final: spec.final_.q.clone(),
+        qd_final: spec.final_.qd.clone(),
+        final_points,
+        terms,
+        q_bounds,
+        torque_bounds,
+        velocity_bounds,
+        acceleration_bound: c.acceleration_limit,
+        point_bounds,
+        loads,
+        collisions,
+        collision_margin: c.collision_margin,
+        initial_heights,
+    })
+}
+
+/// An upper bound on the distance from the world origin of any point of the model:
+/// the sum of all DH offsets (prismatic strokes at their limits) and point offsets.
+fn reach_radius(model: &Model) -> f64 {
+    let mut r: f64 = 0.0;
+    for j in &model.joints {
+        let stroke = match j.kind {
+            motus_model::JointKind::Prismatic => j.q_lower.abs().max(j.q_upper.abs()),
+            motus_model::JointKind::Revolute => 0.0,
+        };
+        r += j.a.abs() + j.d0.abs() + stroke;
+    }
+    let p = model
+        .points
+        .iter()
+        .map(|p| (p.position[0].powi(2) + p.position[1].powi(2) + p.position[2].powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    r + p
+}

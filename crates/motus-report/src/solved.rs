@@ -1,0 +1,138 @@
+//! The result file of a solve, and the motion of a result file as the start of another
+//! solve.
+
+use crate::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory, RESULT_FILE};
+use crate::ReportError;
+use motus_model::file::model_to_spec;
+use motus_ocp::task::Task;
+use motus_ocp::{Outcome, Samples};
+use std::path::Path;
+
+/// The one-line account of a solve: its iterations and stages, or why it failed.
+pub fn outcome_message(outcome: &Outcome) -> String {
+    let status = outcome.solution.status;
+    if !status.is_success() {
+        return format!(
+            "the solve did not succeed ({}): {}",
+            status.as_str(),
+            status.hint()
+        );
+    }
+    let stages = if outcome.stages.is_empty() {
+        String::new()
+    } else {
+        let each: Vec<String> = outcome
+            .stages
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let without = if s.obstacles {
+                    ""
+                } else {
+                    " without obstacles"
+                };
+                let cold = if i > 0 && !s.from_previous {
+                    " from the guess"
+                } else {
+                    ""
+                };
+                format!("N = {}{without}{cold}: {}", s.intervals, s.iterations)
+            })
+            .collect();
+        format!(" ({})", each.join(", "))
+    };
+    format!(
+        "solved in {} iterations{stages}",
+        outcome.total_iterations()
+    )
+}
+
+/// The result file of `task` (named `task_name`, its file path) solved to `outcome`.
+pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFile {
+    let o = outcome;
+    let model = &task.problem.model;
+    ResultFile {
+        status: o.solution.status.as_str().to_string(),
+        message: outcome_message(o),
+        formulation: task.method.formulation().as_str().to_string(),
+        discretization: task.method.discretization_name().to_string(),
+        intervals: task.method.intervals(),
+        control_points: task.method.control_points(),
+        final_time: o.final_time,
+        objective: o.solution.objective,
+        iterations: o.total_iterations(),
+        solve_seconds: o.total_seconds(),
+        stages: o
+            .stages
+            .iter()
+            .map(|s| StageResult {
+                intervals: s.intervals,
+                obstacles: s.obstacles,
+                from_previous: s.from_previous,
+                status: s.status.as_str().to_string(),
+                iterations: s.iterations,
+                solve_seconds: s.solve_seconds,
+            })
+            .collect(),
+        variables: o.variables,
+        constraints: o.constraints,
+        jacobian_nonzeros: o.jacobian_nonzeros,
+        jacobian_dense_nonzeros: o.variables * o.constraints,
+        constraint_violation: o.solution.constraint_violation,
+        objective_terms: o
+            .objective_terms
+            .iter()
+            .map(|(name, weight, value)| ObjectiveTermValue {
+                name: name.clone(),
+                weight: *weight,
+                value: *value,
+            })
+            .collect(),
+        task: task_name.to_string(),
+        model: model_to_spec(model),
+        trajectory: Trajectory {
+            joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+            time: o.trajectory.time.clone(),
+            q: o.trajectory.q.clone(),
+            qd: o.trajectory.qd.clone(),
+            qdd: o.trajectory.qdd.clone(),
+            tau: o.trajectory.tau.clone(),
+        },
+    }
+}
+
+impl ResultFile {
+    /// The motion of the result as the start of a solve of a model with `dof` joints
+    /// (any method and mesh); `dir` is the result directory, for errors.
+    pub fn start_samples(&self, dir: &Path, dof: usize) -> Result<Samples, ReportError> {
+        let file = dir.join(RESULT_FILE);
+        let traj = &self.trajectory;
+        if traj.joint_names.len() != dof {
+            return Err(ReportError::invalid(
+                &file,
+                format!(
+                    "the result has {} joints but the task's model has {dof}",
+                    traj.joint_names.len()
+                ),
+            ));
+        }
+        let t = self.final_time;
+        if !(t.is_finite() && t > 0.0) {
+            return Err(ReportError::invalid(
+                &file,
+                format!("`final_time` is {t}; a guess needs a positive final time"),
+            ));
+        }
+        let samples = Samples {
+            time: traj.time.clone(),
+            q: traj.q.clone(),
+            qd: traj.qd.clone(),
+            qdd: traj.qdd.clone(),
+            tau: traj.tau.clone(),
+        };
+        samples
+            .check(dof)
+            .map_err(|m| ReportError::invalid(&file, m))?;
+        Ok(samples)
+    }
+}
