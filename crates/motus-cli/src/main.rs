@@ -149,9 +149,14 @@ fn read_result(dir: &Path) -> Result<(ResultFile, motus_model::Model)> {
 /// Loads a task with the command line's method settings; an error in one of them says
 /// which flag set it.
 fn load(task: &Path, m: &MethodArgs) -> Result<Task> {
-    let overrides = m.overrides().map_err(|e| anyhow!("{}: {e}", task.display()))?;
+    let overrides = m
+        .overrides()
+        .map_err(|e| anyhow!("{}: {e}", task.display()))?;
     load_task(task, &overrides).map_err(|e| {
-        let flag = e.key().and_then(|k| k.strip_prefix("method.")).and_then(|k| m.flag(k));
+        let flag = e
+            .key()
+            .and_then(|k| k.strip_prefix("method."))
+            .and_then(|k| m.flag(k));
         match (flag, e) {
             (Some(flag), TaskError::Invalid { file, key, message }) => {
                 anyhow!("{file}: `{key}` ({flag} on the command line): {message}")

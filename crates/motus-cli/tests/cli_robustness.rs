@@ -498,7 +498,10 @@ fn compare_rejects_a_bad_method_before_solving_anything() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert_no_panic(&o);
-    assert!(e.contains("case1.toml: `method.intervals` (for dc chebyshev)"), "{e}");
+    assert!(
+        e.contains("case1.toml: `method.intervals` (for dc chebyshev)"),
+        "{e}"
+    );
     assert!(e.contains("must be at least 3"), "{e}");
     assert!(!e.contains("solving"), "{e}");
     assert!(!csv.exists());

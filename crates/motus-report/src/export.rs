@@ -44,39 +44,15 @@
 //! Frames are sampled uniformly from the first to the last sample time with
 //! `ceil(T fps) + 1` frames (frame time T / (frames - 1) <= 1 / fps), so that the
 //! first and last frames are the initial and final postures; q between samples is
-//! interpolated by cubic Hermite interpolation of q and qd ([`Trajectory::q_at`]).
+//! interpolated by cubic Hermite interpolation of q and qd ([`crate::result::Trajectory::q_at`]).
 
 use crate::kinematics::{self, joint_columns, reorder, sub, Kinematics, M3, V3};
-use crate::result::{write_atomically, ResultFile, Trajectory};
-use crate::{csv_field, fmt_f64, ReportError};
+use crate::result::{trajectory_csv, write_atomically, ResultFile};
+use crate::{fmt_f64, ReportError};
 use motus_model::{JointKind, Model};
 use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// The trajectory as CSV: header `time,q_<joint>...,qd_<joint>...,qdd_<joint>...,
-/// tau_<joint>...`, then one row per sample; numbers read back to the same `f64`.
-pub fn trajectory_csv(traj: &Trajectory) -> String {
-    let mut out = String::from("time");
-    for prefix in ["q", "qd", "qdd", "tau"] {
-        for name in &traj.joint_names {
-            out.push(',');
-            out.push_str(&csv_field(&format!("{prefix}_{name}")));
-        }
-    }
-    out.push('\n');
-    for i in 0..traj.len() {
-        out.push_str(&fmt_f64(traj.time[i]));
-        for rows in [&traj.q, &traj.qd, &traj.qdd, &traj.tau] {
-            for &v in &rows[i] {
-                out.push(',');
-                out.push_str(&fmt_f64(v));
-            }
-        }
-        out.push('\n');
-    }
-    out
-}
 
 /// Writes [`trajectory_csv`] of the result to `path`, atomically.
 pub fn write_csv(result: &ResultFile, path: impl AsRef<Path>) -> Result<(), ReportError> {

@@ -28,11 +28,11 @@ pub mod states;
 pub mod table;
 
 pub use animate::write_animation_html;
-pub use export::{trajectory_csv, write_bvh, write_csv, write_opensim_mot};
+pub use export::{write_bvh, write_csv, write_opensim_mot};
 pub use plot::plot_result;
 pub use result::{
-    read_result_dir, write_atomically, write_result_dir, ObjectiveTermValue, ResultFile,
-    Trajectory, RESULT_FILE, TRAJECTORY_FILE,
+    read_result_dir, trajectory_csv, write_atomically, write_result_dir, ObjectiveTermValue,
+    ResultFile, Trajectory, RESULT_FILE, TRAJECTORY_FILE,
 };
 pub use solved::{outcome_message, result_file};
 pub use table::{comparison_csv, comparison_markdown, ComparisonRow};

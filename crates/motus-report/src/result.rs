@@ -9,7 +9,7 @@
 //! shortest form that reads back to the same `f64` (and read back exactly), so writing
 //! then reading gives an equal [`ResultFile`]; the same input gives byte-identical files.
 
-use crate::ReportError;
+use crate::{csv_field, fmt_f64, ReportError};
 use motus_model::file::{build_model, ModelSpec};
 use motus_model::Model;
 use serde::{Deserialize, Serialize};
@@ -287,11 +287,32 @@ pub fn write_result_dir(
     json.push('\n');
     write_atomically(&json_path, json.as_bytes())?;
     let csv_path = dir.join(TRAJECTORY_FILE);
-    write_atomically(
-        &csv_path,
-        crate::export::trajectory_csv(&result.trajectory).as_bytes(),
-    )?;
+    write_atomically(&csv_path, trajectory_csv(&result.trajectory).as_bytes())?;
     Ok(vec![json_path, csv_path])
+}
+
+/// The trajectory as CSV: header `time,q_<joint>...,qd_<joint>...,qdd_<joint>...,
+/// tau_<joint>...`, then one row per sample; numbers read back to the same `f64`.
+pub fn trajectory_csv(traj: &Trajectory) -> String {
+    let mut out = String::from("time");
+    for prefix in ["q", "qd", "qdd", "tau"] {
+        for name in &traj.joint_names {
+            out.push(',');
+            out.push_str(&csv_field(&format!("{prefix}_{name}")));
+        }
+    }
+    out.push('\n');
+    for i in 0..traj.len() {
+        out.push_str(&fmt_f64(traj.time[i]));
+        for rows in [&traj.q, &traj.qd, &traj.qdd, &traj.tau] {
+            for &v in &rows[i] {
+                out.push(',');
+                out.push_str(&fmt_f64(v));
+            }
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Serializes with the result file's layout: indented objects, arrays of scalars on

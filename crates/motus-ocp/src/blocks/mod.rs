@@ -5,7 +5,7 @@
 //!
 //! * [`point`]: the equations of motion at one evaluation point (torque rows, defect
 //!   rows, end-effector coordinates, the quadrature share of the integral objective),
-//!   by structured RNEA derivatives ([`point_derivatives`]) or generic AD;
+//!   by structured RNEA derivatives ([`point::derivatives`]) or generic AD;
 //! * [`target`]: end-effector positions at t = T minus their targets, in closed form;
 //! * [`collision`]: clearances between collision shapes, in closed form;
 //! * [`shooting`]: forward integration for state variable elimination, by AD through
@@ -22,7 +22,6 @@ pub mod ad;
 pub mod collision;
 pub mod kinematic;
 pub mod point;
-pub mod point_derivatives;
 pub mod shooting;
 pub mod target;
 
@@ -36,7 +35,7 @@ pub type LocalForm = Vec<(usize, f64)>;
 /// How a block computes its derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Derivatives {
-    /// Analytic RNEA derivatives through the joint state ([`point_derivatives`]).
+    /// Analytic RNEA derivatives through the joint state ([`point::derivatives`]).
     Structured,
     /// Closed forms over a few quantities, chained by the chain rule.
     ClosedForm,

@@ -661,8 +661,8 @@ impl Nlp for Transcription {
 mod tests {
     use super::*;
     use crate::blocks::ad::{self, AdScratch};
+    use crate::blocks::point::derivatives::StructuredWork;
     use crate::blocks::point::PointBlock;
-    use crate::blocks::point_derivatives::StructuredWork;
     use crate::blocks::Derivatives;
     use crate::task::{build_task, TaskSpec};
     use std::any::Any;

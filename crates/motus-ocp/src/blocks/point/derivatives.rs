@@ -15,10 +15,10 @@
 //! The objective part handled here is c T h with h a sum of one-joint cost shares
 //! ([`crate::costs::JointCost`]: effort, joint displacement, discomfort); the torque
 //! costs' second derivative folds into the weights mu. Blocks with other costs or
-//! end-effector rows use the generic AD of [`super::ad`].
+//! end-effector rows use the generic AD of [`crate::blocks::ad`].
 
-use super::point::PointFunction;
-use super::{BlockScratch, InputMap};
+use super::PointFunction;
+use crate::blocks::{BlockScratch, InputMap};
 use crate::costs::{CostPoint, JointArgument};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};

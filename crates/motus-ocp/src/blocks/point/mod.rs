@@ -8,13 +8,15 @@
 //! collocation), end-effector coordinates (eq. 18) and the quadrature share
 //! w_k T h(t_k) of the integral objective (eq. 10).
 //!
-//! Derivatives by the structured plan of [`super::point_derivatives`] (analytic RNEA
+//! Derivatives by the structured plan of [`derivatives`] (analytic RNEA
 //! derivatives) where it applies, by generic AD over w otherwise.
 
+pub mod derivatives;
+
 use super::ad::{self, AdScratch, LocalFunction, Scratch};
-use super::point_derivatives::{StructuredPlan, StructuredWork};
 use super::{Block, Derivatives, InputMap, LocalForm, Workspace};
 use crate::costs::{CostPoint, Costs};
+use derivatives::{StructuredPlan, StructuredWork};
 use motus_model::dynamics::{forward_kinematics, inverse_dynamics, point_position};
 use motus_model::spatial::{c, Real};
 use motus_model::{ExternalForce, Model};
