@@ -354,6 +354,23 @@ pub fn center_of_mass<S: Real>(model: &Model, data: &Data<S>) -> V3<S> {
     sum.scale(c(1.0 / model.total_mass()))
 }
 
+/// World position and velocity of the whole-body centre of mass at (q, qd): one tangent
+/// pass of the forward kinematics along qd (so the velocity is exact, J_com(q) qd).
+/// Writes the world placements of `data`.
+pub fn center_of_mass_motion(
+    model: &Model,
+    data: &mut Data<num_dual::Dual64>,
+    q: &[f64],
+    qd: &[f64],
+) -> ([f64; 3], [f64; 3]) {
+    let along: Vec<num_dual::Dual64> = (q.iter().zip(qd))
+        .map(|(&x, &v)| num_dual::Dual64::new(x, v))
+        .collect();
+    forward_kinematics(model, data, &along);
+    let com = center_of_mass(model, data).0;
+    (com.map(|v| v.re), com.map(|v| v.eps))
+}
+
 /// Gravitational potential energy U = -sum_i m_i g . c_i (J), zero at the world origin;
 /// the term behind eq. (12). Needs [`forward_kinematics`].
 pub fn potential_energy<S: Real>(model: &Model, data: &Data<S>) -> S {

@@ -8,6 +8,8 @@
 //!   deterministic writing of a result directory as one unit;
 //! * [`files`] — how every output is written ([`write_atomically`], [`write_file_set`])
 //!   and checked beforehand;
+//! * [`balance`] — ground reaction forces per contact, centres of pressure, centre of
+//!   mass and the L5/S1 moment of a result ([`balance::add_balance`]);
 //! * [`plot`] — SVG and PNG figures ([`plot_result`]);
 //! * [`export`] — [`write_csv`], [`write_opensim_mot`], [`write_bvh`];
 //! * [`animate`] — [`write_animation_html`];
@@ -21,6 +23,7 @@
 //! byte-identical files.
 
 pub mod animate;
+pub mod balance;
 pub mod export;
 pub mod files;
 mod kinematics;
@@ -35,8 +38,8 @@ pub use export::{write_bvh, write_csv, write_opensim_mot};
 pub use files::{check_writable_dir, check_writable_file, write_atomically, write_file_set};
 pub use plot::plot_result;
 pub use result::{
-    read_result_dir, trajectory_csv, write_result_dir, ObjectiveTermValue, ResultFile, Trajectory,
-    RESULT_FILE, TRAJECTORY_FILE,
+    read_result_dir, trajectory_csv, write_result_dir, ContactInfo, ObjectiveTermValue, ResultFile,
+    Trajectory, RESULT_FILE, TRAJECTORY_FILE,
 };
 pub use solved::{outcome_message, result_file};
 pub use table::{comparison_csv, comparison_markdown, ComparisonRow};

@@ -150,6 +150,57 @@ pub struct Trajectory {
     /// Ground reaction forces, N, world x, y, z per contact point (zero out of touch).
     #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
     pub forces: Vec<Vec<f64>>,
+    /// The task's contacts (a foot each), their points in `contact_points`' order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<ContactInfo>,
+    /// The ground is the plane z = `ground_height`, m (with contacts).
+    #[serde(default, with = "num_opt", skip_serializing_if = "Option::is_none")]
+    pub ground_height: Option<f64>,
+    /// Ground reaction force of each contact (the sum over its points), N, world x, y, z
+    /// per contact.
+    #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
+    pub contact_forces: Vec<Vec<f64>>,
+    /// Centre of pressure of each contact on the ground plane, m, world x, y per contact;
+    /// `null` while the contact's vertical force is at most [`crate::balance::COP_MIN_FORCE`]
+    /// of the body's weight.
+    #[serde(
+        default,
+        with = "num_opt_matrix",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub contact_centers_of_pressure: Vec<Vec<Option<f64>>>,
+    /// Centre of pressure of all contacts together, m, world x, y (`null` as above).
+    #[serde(
+        default,
+        with = "num_opt_matrix",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub center_of_pressure: Vec<Vec<Option<f64>>>,
+    /// Whole-body centre of mass, m, world x, y, z.
+    #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
+    pub center_of_mass: Vec<Vec<f64>>,
+    /// Its velocity, m/s, world x, y, z.
+    #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
+    pub center_of_mass_velocity: Vec<Vec<f64>>,
+    /// The lumbar joints whose generalized forces make up `l5_s1_moment`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub l5_s1_joints: Vec<String>,
+    /// Net moment at L5/S1, N m: the generalized forces of `l5_s1_joints`.
+    #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
+    pub l5_s1_moment: Vec<Vec<f64>>,
+}
+
+/// One contact of the task: points that touch the ground together (a foot).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactInfo {
+    pub name: String,
+    /// Its points, names from `contact_points`.
+    pub points: Vec<String>,
+    /// When it touches: closed intervals of normalized time t / T.
+    pub phases: Vec<[f64; 2]>,
+    /// Coulomb friction coefficient.
+    pub friction: f64,
 }
 
 impl Trajectory {
@@ -225,6 +276,75 @@ impl Trajectory {
                      the {} contact points)",
                     row.len(),
                     self.contact_points.len()
+                ));
+            }
+        }
+        self.validate_balance()
+    }
+
+    /// The shapes of the contact and balance arrays (each empty, or one row per sample
+    /// of its width) and the contacts' points.
+    fn validate_balance(&self) -> Result<(), String> {
+        let listed: Vec<&String> = self.contacts.iter().flat_map(|c| &c.points).collect();
+        if !self.contacts.is_empty() && listed != self.contact_points.iter().collect::<Vec<_>>() {
+            return Err(
+                "the points of trajectory.contacts, in order, must be trajectory.contact_points"
+                    .into(),
+            );
+        }
+        let c = self.contacts.len();
+        let shapes: [(&str, Vec<usize>, usize); 4] = [
+            (
+                "contact_forces",
+                self.contact_forces.iter().map(Vec::len).collect(),
+                3 * c,
+            ),
+            (
+                "contact_centers_of_pressure",
+                self.contact_centers_of_pressure
+                    .iter()
+                    .map(Vec::len)
+                    .collect(),
+                2 * c,
+            ),
+            (
+                "center_of_pressure",
+                self.center_of_pressure.iter().map(Vec::len).collect(),
+                2,
+            ),
+            (
+                "l5_s1_moment",
+                self.l5_s1_moment.iter().map(Vec::len).collect(),
+                self.l5_s1_joints.len(),
+            ),
+        ];
+        let com = [
+            (
+                "center_of_mass",
+                self.center_of_mass.iter().map(Vec::len).collect(),
+                3,
+            ),
+            (
+                "center_of_mass_velocity",
+                self.center_of_mass_velocity.iter().map(Vec::len).collect(),
+                3,
+            ),
+        ];
+        for (name, widths, width) in shapes.into_iter().chain(com) {
+            if widths.is_empty() {
+                continue;
+            }
+            if widths.len() != self.time.len() {
+                return Err(format!(
+                    "trajectory.{name} has {} samples but trajectory.time has {}",
+                    widths.len(),
+                    self.time.len()
+                ));
+            }
+            if let Some(i) = widths.iter().position(|&w| w != width) {
+                return Err(format!(
+                    "trajectory.{name}[{i}] has {} values but {width} are needed",
+                    widths[i]
                 ));
             }
         }
@@ -386,32 +506,99 @@ pub fn checksum(bytes: &[u8]) -> String {
 }
 
 /// The trajectory as CSV: header `time,q_<joint>...,qd_<joint>...,qdd_<joint>...,
-/// tau_<joint>...` (and `fx_<point>,fy_<point>,fz_<point>...` with contacts), then one
-/// row per sample; numbers read back to the same `f64`.
+/// tau_<joint>...`, with contacts `fx_<point>,fy_<point>,fz_<point>...`, then the balance
+/// columns the result has (`grf_x_<contact>,grf_y_<contact>,grf_z_<contact>...`,
+/// `cop_x_<contact>,cop_y_<contact>...`, `cop_x,cop_y`, `com_x,com_y,com_z`,
+/// `com_vx,com_vy,com_vz`, `l5s1_<joint>...`), then one row per sample; numbers read
+/// back to the same `f64`, an undefined centre of pressure is an empty field.
 pub fn trajectory_csv(traj: &Trajectory) -> String {
     let mut out = String::from("time");
+    let mut column = |name: String| {
+        out.push(',');
+        out.push_str(&csv_field(&name));
+    };
     for prefix in ["q", "qd", "qdd", "tau"] {
         for name in &traj.joint_names {
-            out.push(',');
-            out.push_str(&csv_field(&format!("{prefix}_{name}")));
+            column(format!("{prefix}_{name}"));
         }
     }
     for name in &traj.contact_points {
         for axis in ["fx", "fy", "fz"] {
-            out.push(',');
-            out.push_str(&csv_field(&format!("{axis}_{name}")));
+            column(format!("{axis}_{name}"));
+        }
+    }
+    let has = |rows: &[Vec<f64>]| !rows.is_empty();
+    let contact_names = || traj.contacts.iter().map(|c| c.name.as_str());
+    if has(&traj.contact_forces) {
+        for name in contact_names() {
+            for axis in ["x", "y", "z"] {
+                column(format!("grf_{axis}_{name}"));
+            }
+        }
+    }
+    if !traj.contact_centers_of_pressure.is_empty() {
+        for name in contact_names() {
+            for axis in ["x", "y"] {
+                column(format!("cop_{axis}_{name}"));
+            }
+        }
+    }
+    if !traj.center_of_pressure.is_empty() {
+        column("cop_x".into());
+        column("cop_y".into());
+    }
+    for (rows, prefix) in [
+        (&traj.center_of_mass, "com_"),
+        (&traj.center_of_mass_velocity, "com_v"),
+    ] {
+        if has(rows) {
+            for axis in ["x", "y", "z"] {
+                column(format!("{prefix}{axis}"));
+            }
+        }
+    }
+    if has(&traj.l5_s1_moment) {
+        for name in &traj.l5_s1_joints {
+            column(format!("l5s1_{name}"));
         }
     }
     out.push('\n');
-    let no_forces = Vec::new();
+    let none = Vec::new();
+    let none_opt = Vec::new();
     for i in 0..traj.len() {
         out.push_str(&fmt_f64(traj.time[i]));
-        let forces = traj.forces.get(i).unwrap_or(&no_forces);
-        for rows in [&traj.q[i], &traj.qd[i], &traj.qdd[i], &traj.tau[i], forces] {
-            for &v in rows {
+        fn at<'a>(rows: &'a [Vec<f64>], i: usize, none: &'a [f64]) -> &'a [f64] {
+            rows.get(i).map_or(none, |r| &r[..])
+        }
+        let row = |rows| at(rows, i, &none);
+        let numbers = [
+            &traj.q[i][..],
+            &traj.qd[i],
+            &traj.qdd[i],
+            &traj.tau[i],
+            row(&traj.forces),
+            row(&traj.contact_forces),
+        ];
+        for &v in numbers.into_iter().flatten() {
+            out.push(',');
+            out.push_str(&fmt_f64(v));
+        }
+        for rows in [&traj.contact_centers_of_pressure, &traj.center_of_pressure] {
+            for v in rows.get(i).unwrap_or(&none_opt) {
                 out.push(',');
-                out.push_str(&fmt_f64(v));
+                if let Some(v) = v {
+                    out.push_str(&fmt_f64(*v));
+                }
             }
+        }
+        let rest = [
+            row(&traj.center_of_mass),
+            row(&traj.center_of_mass_velocity),
+            row(&traj.l5_s1_moment),
+        ];
+        for &v in rest.into_iter().flatten() {
+            out.push(',');
+            out.push_str(&fmt_f64(v));
         }
         out.push('\n');
     }
@@ -540,6 +727,44 @@ mod num_vec {
         Ok(Vec::<Num>::deserialize(d)?
             .into_iter()
             .map(|n| n.0)
+            .collect())
+    }
+}
+
+mod num_opt {
+    use super::Num;
+    use serde::{Deserialize, Serialize};
+    pub fn serialize<S: serde::Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        x.map(Num).serialize(s)
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<Num>::deserialize(d)?.map(|n| n.0))
+    }
+}
+
+/// Rows of numbers that may be `null` (an undefined value).
+mod num_opt_matrix {
+    use super::Num;
+    use serde::{Deserialize, Serialize};
+    struct Row<'a>(&'a [Option<f64>]);
+    impl Serialize for Row<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(self.0.iter().map(|x| x.map(Num)))
+        }
+    }
+    pub fn serialize<S: serde::Serializer>(
+        v: &[Vec<Option<f64>>],
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|r| Row(r)))
+    }
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<Vec<Option<f64>>>, D::Error> {
+        let rows = Vec::<Vec<Option<Num>>>::deserialize(d)?;
+        Ok(rows
+            .into_iter()
+            .map(|r| r.into_iter().map(|n| n.map(|n| n.0)).collect())
             .collect())
     }
 }

@@ -1,7 +1,10 @@
 //! The result file of a solve, and the motion of a result file as the start of another
 //! solve.
 
-use crate::result::{ObjectiveTermValue, ResultFile, StageResult, Trajectory, RESULT_FILE};
+use crate::balance::add_balance;
+use crate::result::{
+    ContactInfo, ObjectiveTermValue, ResultFile, StageResult, Trajectory, RESULT_FILE,
+};
 use crate::ReportError;
 use motus_model::file::model_to_spec;
 use motus_ocp::task::Task;
@@ -51,7 +54,7 @@ pub fn outcome_message(outcome: &Outcome) -> String {
 pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFile {
     let o = outcome;
     let model = &task.problem.model;
-    ResultFile {
+    let mut result = ResultFile {
         status: o.solution.status.as_str().to_string(),
         message: outcome_message(o),
         formulation: task.method.formulation().as_str().to_string(),
@@ -102,8 +105,28 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
                 .flat_map(|c| c.points.iter().map(|&p| model.points[p].name.clone()))
                 .collect(),
             forces: o.trajectory.forces.clone(),
+            contacts: (task.problem.contacts.iter())
+                .map(|c| ContactInfo {
+                    name: c.name.clone(),
+                    points: c
+                        .points
+                        .iter()
+                        .map(|&p| model.points[p].name.clone())
+                        .collect(),
+                    phases: c.phases.iter().map(|&(a, b)| [a, b]).collect(),
+                    friction: c.friction,
+                })
+                .collect(),
+            ground_height: (!task.problem.contacts.is_empty())
+                .then_some(task.problem.ground.height),
+            ..Default::default()
         },
-    }
+    };
+    // The trajectory is the model's own, so the balance quantities always compute; a
+    // failed solve's non-finite samples give non-finite values, as its motion has.
+    let computed = add_balance(&mut result.trajectory, model);
+    debug_assert!(computed.is_ok(), "{computed:?}");
+    result
 }
 
 impl ResultFile {
