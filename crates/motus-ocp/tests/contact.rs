@@ -5,26 +5,19 @@
 //! stay where they are, the forces inside their friction pyramids, and the unactuated
 //! joints must carry no torque.
 
+mod common;
+
 use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::{Data, Model};
-use motus_ocp::load_task;
 use motus_ocp::strategy::check::check_at_guess;
-use motus_ocp::task::{MethodOverrides, Task};
+use motus_ocp::task::Task;
 use motus_ocp::DiscretizationKind::{self, BSpline, CentralDifference, Chebyshev, Hermite};
 use motus_ocp::Formulation::{self, DifferentialInclusion, DirectCollocation};
 use motus_ocp::{solve_task, transcribe, Outcome};
 use motus_solve::{AutoSolver, SolverOptions};
-use std::path::PathBuf;
 
 fn task(formulation: Formulation, scheme: DiscretizationKind, intervals: usize) -> Task {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/block_swing.toml");
-    let method = MethodOverrides {
-        formulation: Some(formulation),
-        discretization: Some(scheme),
-        intervals: Some(intervals),
-        ..Default::default()
-    };
-    load_task(&path, &method).unwrap()
+    common::block_swing(formulation, scheme, intervals)
 }
 
 fn solve(t: &Task) -> Outcome {

@@ -1,11 +1,12 @@
 //! The shipped whole-body task solves from its file with default settings: the target is
-//! reached, the feet stay flat where they stood, and the ground only pushes.
+//! reached, the feet stay flat where they stood, the ground only pushes, and the whole
+//! body obeys Newton and Euler at the evaluation points (tests/common/balance.rs).
+
+mod common;
 
 use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::Data;
-use motus_ocp::solve_task;
 use motus_ocp::task::load_task;
-use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 
 #[test]
@@ -13,15 +14,7 @@ fn reach_high_reaches_the_shelf_standing_on_both_feet() {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/reach-high.toml");
     let t = load_task(&path, &Default::default()).unwrap();
-    let (o, _) = solve_task(
-        &t,
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
-    assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    let (o, r) = common::balance::solve_and_check(&t);
     let p = &t.problem;
     let model = &p.model;
     let tr = &o.trajectory;
@@ -54,6 +47,7 @@ fn reach_high_reaches_the_shelf_standing_on_both_feet() {
             );
         }
     }
+    r.assert_laws("reach-high");
     let weight = model.total_mass() * 9.81;
     for f in &tr.forces {
         assert!(

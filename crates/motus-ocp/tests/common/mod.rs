@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod balance;
+
 use motus_ocp::task::{load_task, MethodOverrides, Task};
 use motus_ocp::{solve_problem, DiscretizationKind, Formulation, Outcome};
 use motus_solve::{AutoSolver, SolverOptions};
@@ -10,6 +12,18 @@ pub fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples")
         .join(name)
+}
+
+/// tests/data/block_swing.toml (a block on the ground swinging its arm) with the given method.
+pub fn block_swing(f: Formulation, d: DiscretizationKind, intervals: usize) -> Task {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/block_swing.toml");
+    let method = MethodOverrides {
+        formulation: Some(f),
+        discretization: Some(d),
+        intervals: Some(intervals),
+        ..Default::default()
+    };
+    load_task(&path, &method).unwrap()
 }
 
 pub fn reference_json(name: &str) -> serde_json::Value {
