@@ -6,7 +6,8 @@
 //!   drawn from each parent frame origin (the world origin for the base) to the child
 //!   frame origin, points of interest marked with their paths. Planar models (joint
 //!   axes parallel to world z) get one x-y view, others front (y-z), side (x-z) and top
-//!   (x-y) orthographic views at one common scale.
+//!   (x-y) orthographic views at one common scale;
+//! * with ground contacts, `ground_reaction_forces` and `center_of_pressure` ([`ground`]).
 //!
 //! Text is drawn with DejaVu Sans embedded in the program (crate `dejavu`), so no
 //! system font is needed. DejaVu fonts are under the Bitstream Vera licence (DejaVu
@@ -25,13 +26,16 @@ use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+mod ground;
+
 const FONT: &str = "sans-serif";
 const LINE: RGBColor = RGBColor(31, 90, 170);
 const LIMIT: RGBColor = RGBColor(200, 40, 40);
 const POINT: RGBColor = RGBColor(230, 120, 20);
 
 /// Writes the figures into `out_dir` (created if needed) and returns the files written:
-/// `joint_angles`, `joint_velocities`, `joint_torques` and `motion`, each `.svg` and `.png`.
+/// `joint_angles`, `joint_velocities`, `joint_torques` and `motion`, and with contacts
+/// `ground_reaction_forces` and `center_of_pressure`, each `.svg` and `.png`.
 pub fn plot_result(
     result: &ResultFile,
     model: &Model,
@@ -112,10 +116,11 @@ pub fn plot_result(
         model,
         &poses,
         is_planar(model),
-        [format!("Motion — {}", model.name), subtitle],
+        [format!("Motion — {}", model.name), subtitle.clone()],
         traj.time[traj.len() - 1],
     );
     written.extend(save(&fig, dir, "motion")?);
+    written.extend(ground::plot_ground(traj, model, &subtitle, dir)?);
     Ok(written)
 }
 

@@ -6,15 +6,11 @@
 
 mod common;
 
-use common::temp_dir;
+use common::{solved_block, temp_dir};
 use motus_model::dynamics::{center_of_mass, forward_kinematics, point_jacobian};
 use motus_model::{builtin, Data};
-use motus_ocp::task::MethodOverrides;
-use motus_ocp::{load_task, solve_task};
 use motus_report::balance::{add_balance, center_of_pressure, support_polygon, COP_MIN_FORCE};
-use motus_report::{read_result_dir, result_file, write_result_dir, ResultFile};
-use motus_solve::{AutoSolver, SolverOptions};
-use std::path::PathBuf;
+use motus_report::{read_result_dir, write_result_dir};
 
 #[test]
 fn the_center_of_pressure_of_points_on_the_plane_is_their_force_weighted_mean() {
@@ -60,23 +56,6 @@ fn inside(hull: &[[f64; 2]], p: [f64; 2], tol: f64) -> bool {
         let cross = ex * (p[1] - a[1]) - ey * (p[0] - a[0]);
         cross >= -tol * (ex * ex + ey * ey).sqrt()
     })
-}
-
-fn solved_block() -> (ResultFile, motus_model::Model) {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../motus-ocp/tests/data/block_swing.toml");
-    let t = load_task(&path, &MethodOverrides::default()).unwrap();
-    let (o, _) = solve_task(
-        &t,
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
-    assert!(o.solution.status.is_success());
-    let model = (*t.problem.model).clone();
-    (result_file("block_swing.toml", &t, &o), model)
 }
 
 #[test]

@@ -188,3 +188,56 @@ fn non_finite_values_are_left_out() {
     let files = plot_result(&result, &model, &dir).unwrap();
     check_figures(&files);
 }
+
+#[test]
+fn a_result_on_the_ground_gets_its_forces_and_its_centre_of_pressure_drawn() {
+    let (mut result, model) = solved_block();
+    // The block's corners as two feet, front and back.
+    let tr = &mut result.trajectory;
+    let mut back = tr.contacts[0].clone();
+    let mut front = back.clone();
+    front.name = "front".into();
+    front.points.truncate(2);
+    back.name = "back".into();
+    back.points.drain(..2);
+    tr.contacts = vec![front, back];
+    motus_report::balance::add_balance(tr, &model).unwrap();
+    let dir = temp_dir("plots-ground");
+    let files = plot_result(&result, &model, &dir).unwrap();
+    assert_eq!(files.len(), 12);
+    let figs = check_figures(&files);
+    assert!(
+        figs.contains(&("ground_reaction_forces".into(), 900, 50 + 3 * 300)),
+        "{figs:?}"
+    );
+    assert!(
+        figs.contains(&("center_of_pressure".into(), 760, 830)),
+        "{figs:?}"
+    );
+    let forces = fs::read_to_string(dir.join("ground_reaction_forces.svg")).unwrap();
+    for text in [
+        "front (N)",
+        "back (N)",
+        "all contacts (N)",
+        "body weight",
+        "F_z",
+        "sum F_z",
+    ] {
+        assert!(forces.contains(text), "no `{text}` in the force figure");
+    }
+    let cop = fs::read_to_string(dir.join("center_of_pressure.svg")).unwrap();
+    for text in [
+        "centre of pressure, front",
+        "centre of pressure, back",
+        "centre of mass (ground projection)",
+        "support polygon",
+        "<polygon",
+    ] {
+        assert!(
+            cop.contains(text),
+            "no `{text}` in the centre of pressure figure"
+        );
+    }
+    // One stance over the whole motion: one support polygon.
+    assert_eq!(cop.matches("<polygon").count(), 1);
+}

@@ -265,3 +265,22 @@ pub fn distinct_colours(pixels: &[u8], bpp: usize) -> usize {
     }
     set.len()
 }
+
+/// motus-ocp's tests/data/block_swing.toml solved with its own method (a block on the
+/// ground on four corners, one contact, swinging its arm), as a result file.
+pub fn solved_block() -> (ResultFile, Model) {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../motus-ocp/tests/data/block_swing.toml");
+    let t = motus_ocp::load_task(&path, &Default::default()).unwrap();
+    let (o, _) = motus_ocp::solve_task(
+        &t,
+        &motus_solve::AutoSolver,
+        &motus_solve::SolverOptions::default(),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(o.solution.status.is_success());
+    let model = (*t.problem.model).clone();
+    (motus_report::result_file("block_swing.toml", &t, &o), model)
+}
