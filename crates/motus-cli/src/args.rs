@@ -70,7 +70,8 @@ pub enum Command {
     },
     /// Summary and validity report of a model file or built-in model.
     Model { model: String },
-    /// SVG and PNG figures of a result: joint angles, velocities, torques, stick figures.
+    /// SVG and PNG figures of a result: joint angles, velocities, torques, stick figures;
+    /// on the ground also the ground reaction forces and the centre of pressure (top view).
     Plot {
         result_dir: PathBuf,
         /// Output directory (default: the result directory).
