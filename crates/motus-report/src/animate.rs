@@ -8,7 +8,10 @@
 //! slider and a speed selector. A second canvas shows the torques of all joints with a
 //! moving time cursor. The frame origins of every sample are computed here with motus
 //! forward kinematics and embedded as JSON (rounded to 1 um and 1 uN m), so the page
-//! computes no kinematics. Once drawn, the page sets `document.body.dataset.ready = "1"`.
+//! computes no kinematics. With ground contacts the view draws the ground plane at its
+//! height, the contact points, their force arrows (the longest half the scene's radius),
+//! the centre of pressure and the centre of mass's ground projection. Once drawn, the page
+//! sets `document.body.dataset.ready = "1"`.
 
 use crate::files::write_atomically;
 use crate::kinematics::{is_planar, joint_columns, reorder, sample_poses};
@@ -39,6 +42,53 @@ struct PageData {
     point_pos: Vec<Vec<Option<f64>>>,
     /// Per sample: torque of every joint (model order).
     tau: Vec<Vec<Option<f64>>>,
+    /// The ground and what acts there, with contacts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ground: Option<GroundData>,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct GroundData {
+    height: f64,
+    points: Vec<String>,
+    /// Per sample: x, y, z of every contact point, flattened.
+    point_pos: Vec<Vec<Option<f64>>>,
+    /// Per sample: the force on every contact point, N, flattened.
+    forces: Vec<Vec<Option<f64>>>,
+    /// Per sample: the combined centre of pressure (x, y), null where undefined.
+    cop: Vec<Vec<Option<f64>>>,
+    /// Per sample: the centre of mass (x, y, z).
+    com: Vec<Vec<Option<f64>>>,
+}
+
+/// The ground data of a trajectory with contacts (and its balance arrays).
+fn ground_data(
+    traj: &crate::result::Trajectory,
+    model: &Model,
+) -> Result<Option<GroundData>, String> {
+    if traj.contact_points.is_empty() {
+        return Ok(None);
+    }
+    let positions = crate::balance::contact_point_positions(traj, model)?;
+    let rounded = |rows: &[Vec<f64>]| -> Vec<Vec<Option<f64>>> {
+        rows.iter()
+            .map(|r| r.iter().copied().map(round).collect())
+            .collect()
+    };
+    Ok(Some(GroundData {
+        height: traj.ground_height.unwrap_or(0.0),
+        points: traj.contact_points.clone(),
+        point_pos: positions
+            .iter()
+            .map(|at| at.iter().flatten().copied().map(round).collect())
+            .collect(),
+        forces: rounded(&traj.forces),
+        cop: (traj.center_of_pressure.iter())
+            .map(|r| r.iter().map(|v| v.and_then(round)).collect())
+            .collect(),
+        com: rounded(&traj.center_of_mass),
+    }))
 }
 
 fn round(x: f64) -> Option<f64> {
@@ -121,6 +171,7 @@ pub fn animation_html(
             .iter()
             .map(|row| reorder(row, &cols).into_iter().map(round).collect())
             .collect(),
+        ground: ground_data(traj, model).map_err(|m| ReportError::invalid(file, m))?,
     };
     let json = serde_json::to_string(&data)
         .map_err(|e| ReportError::invalid(file, format!("cannot serialize: {e}")))?;

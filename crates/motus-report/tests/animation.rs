@@ -158,4 +158,61 @@ fn headless_chromium_draws_the_page() {
             "{name}: no point of interest in the screenshot"
         );
     }
+    // On the ground: the force arrows (#c0392b) and the contact points (#2c6e2c).
+    let (result, model) = solved_block();
+    let dir = temp_dir("anim-chromium-ground");
+    let html = dir.join("motion.html");
+    write_animation_html(&result, &model, &html).unwrap();
+    let (_, _, pixels, bpp) = screenshot(chromium, &html, &dir);
+    assert!(
+        count_near(&pixels, bpp, [192, 57, 43], 12) > 50,
+        "no force arrows in the screenshot"
+    );
+    assert!(
+        count_near(&pixels, bpp, [44, 110, 44], 12) > 20,
+        "no contact points in the screenshot"
+    );
+}
+
+#[test]
+fn a_result_on_the_ground_embeds_the_ground_its_contact_points_and_forces() {
+    let (result, model) = solved_block();
+    let path = temp_dir("anim-ground").join("motion.html");
+    write_animation_html(&result, &model, &path).unwrap();
+    let html = fs::read_to_string(&path).unwrap();
+    let data = embedded_data(&html);
+    let ground = &data["ground"];
+    let tr = &result.trajectory;
+    assert_eq!(ground["height"], 0.0);
+    assert_eq!(
+        ground["points"],
+        serde_json::json!(["front_right", "front_left", "back_right", "back_left"])
+    );
+    let (positions, forces) = (
+        ground["pointPos"].as_array().unwrap(),
+        ground["forces"].as_array().unwrap(),
+    );
+    assert_eq!(positions.len(), tr.len());
+    assert_eq!(forces.len(), tr.len());
+    for k in 0..tr.len() {
+        // The corners on the floor (held at the evaluation points, nearly so between).
+        let at = positions[k].as_array().unwrap();
+        assert_eq!(at.len(), 12);
+        assert!((0..4).all(|p| at[3 * p + 2].as_f64().unwrap().abs() < 2e-3));
+        let f = forces[k].as_array().unwrap();
+        for (i, v) in f.iter().enumerate() {
+            assert!((v.as_f64().unwrap() - tr.forces[k][i]).abs() <= 1e-6);
+        }
+        let cop = ground["cop"][k].as_array().unwrap();
+        assert_eq!(cop.len(), 2);
+        assert!((cop[0].as_f64().unwrap() - tr.center_of_pressure[k][0].unwrap()).abs() <= 1e-6);
+    }
+    assert_eq!(ground["com"].as_array().unwrap().len(), tr.len());
+    assert!(html.contains("function drawGround"));
+    // Without contacts there is no ground data.
+    let (plain, model) = two_link_result(11);
+    let path = temp_dir("anim-no-ground").join("motion.html");
+    write_animation_html(&plain, &model, &path).unwrap();
+    let data = embedded_data(&fs::read_to_string(&path).unwrap());
+    assert!(data.get("ground").is_none());
 }
