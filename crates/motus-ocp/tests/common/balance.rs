@@ -207,8 +207,9 @@ impl BalanceReport {
 /// Checks the laws on `tr` (a solved trajectory of `p`), the evaluation points at
 /// normalized times `points_s`, and returns what it measured. Asserts, at every
 /// evaluation point, that the normal forces push and every force lies in its friction
-/// pyramid, and on every sample the joint limits (and, at the evaluation points, the
-/// torque limits of the actuated joints).
+/// pyramid, and on every sample the joint limits and the actuated joints' torque limits
+/// (at the evaluation points the NLP imposes them; between them they hold on the tasks
+/// tested, which the solution need not guarantee).
 pub fn balance_report(p: &Problem, tr: &Samples, points_s: &[f64]) -> BalanceReport {
     let model = &p.model;
     let weight = model.total_mass() * 9.81;
@@ -223,15 +224,24 @@ pub fn balance_report(p: &Problem, tr: &Samples, points_s: &[f64]) -> BalanceRep
     let mut data = Data::<f64>::new(model);
     for k in 0..tr.time.len() {
         let (q, qd, qdd, f) = (&tr.q[k], &tr.qd[k], &tr.qdd[k], &tr.forces[k]);
+        // The interior-point solvers relax bounds by 1e-8 (IPOPT's bound_relax_factor).
+        let slack = |bound: f64| 1e-8 * bound.abs().max(1.0);
         for (j, joint) in model.joints.iter().enumerate() {
-            // The interior-point solvers relax bounds by 1e-8 (IPOPT's bound_relax_factor).
-            let slack = |bound: f64| 1e-8 * bound.abs().max(1.0);
             assert!(
                 q[j] >= joint.q_lower - slack(joint.q_lower)
                     && q[j] <= joint.q_upper + slack(joint.q_upper),
                 "{} = {} outside its limits at t = {}",
                 joint.name,
                 q[j],
+                tr.time[k]
+            );
+            let tau = tr.tau[k][j];
+            assert!(
+                !joint.actuated
+                    || (tau >= joint.tau_lower - slack(joint.tau_lower)
+                        && tau <= joint.tau_upper + slack(joint.tau_upper)),
+                "{} carries {tau} outside its torque limits at t = {}",
+                joint.name,
                 tr.time[k]
             );
         }
@@ -247,19 +257,6 @@ pub fn balance_report(p: &Problem, tr: &Samples, points_s: &[f64]) -> BalanceRep
         report.euler_at_points = report.euler_at_points.max(euler);
         for tau in unactuated_forces(p, q, qd, qdd, f) {
             report.unactuated_at_points = report.unactuated_at_points.max(tau.abs());
-        }
-        for (j, joint) in model.joints.iter().enumerate() {
-            if joint.actuated {
-                let tau = tr.tau[k][j];
-                let slack = |bound: f64| 1e-8 * bound.abs().max(1.0);
-                assert!(
-                    tau >= joint.tau_lower - slack(joint.tau_lower)
-                        && tau <= joint.tau_upper + slack(joint.tau_upper),
-                    "{} carries {tau} N m outside its torque limits at t = {}",
-                    joint.name,
-                    tr.time[k]
-                );
-            }
         }
         forward_kinematics(model, &mut data, q);
         let s = tr.time[k] / t_final;
