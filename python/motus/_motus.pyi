@@ -204,6 +204,28 @@ class Result:
         """(samples, points, 3), N, world x, y, z per contact point; None without contacts."""
     @property
     def contact_points(self) -> List[str]: ...
+    @property
+    def contact_names(self) -> List[str]: ...
+    @property
+    def contact_forces(self) -> Optional[FloatArray]:
+        """(samples, contacts, 3), N: each contact's force, the sum over its points; None without contacts."""
+    @property
+    def contact_centers_of_pressure(self) -> Optional[FloatArray]:
+        """(samples, contacts, 2), m, world x, y; NaN where undefined; None without contacts."""
+    @property
+    def center_of_pressure(self) -> Optional[FloatArray]:
+        """(samples, 2), m, world x, y, of all contacts; NaN where undefined; None without contacts."""
+    @property
+    def center_of_mass(self) -> Optional[FloatArray]:
+        """(samples, 3), m; None for a massless model."""
+    @property
+    def center_of_mass_velocity(self) -> Optional[FloatArray]:
+        """(samples, 3), m/s; None for a massless model."""
+    @property
+    def l5_s1_moment(self) -> Optional[FloatArray]:
+        """(samples, 3), N m: the generalized forces of `l5_s1_joints`; None without lumbar joints."""
+    @property
+    def l5_s1_joints(self) -> List[str]: ...
 
 def load_result(path: PathLike) -> Result: ...
 def solve(

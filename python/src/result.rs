@@ -334,4 +334,94 @@ impl SolveResult {
     fn contact_points(&self) -> Vec<String> {
         self.file.trajectory.contact_points.clone()
     }
+
+    /// The task's contacts (feet), in the order of `contact_forces`.
+    #[getter]
+    fn contact_names(&self) -> Vec<String> {
+        (self.file.trajectory.contacts.iter())
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    /// Ground reaction force of each contact (the sum over its points): (samples,
+    /// contacts, 3), N, world x, y, z; None without contacts.
+    #[getter]
+    fn contact_forces<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        let tr = &self.file.trajectory;
+        per_sample(py, &tr.contact_forces, &[tr.contacts.len(), 3])
+    }
+
+    /// Each contact's centre of pressure on the ground: (samples, contacts, 2), m, world
+    /// x, y; NaN where the contact carries at most 1e-3 of the body weight; None
+    /// without contacts.
+    #[getter]
+    fn contact_centers_of_pressure<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        let tr = &self.file.trajectory;
+        per_sample(
+            py,
+            &nan_for_none(&tr.contact_centers_of_pressure),
+            &[tr.contacts.len(), 2],
+        )
+    }
+
+    /// The centre of pressure of all contacts: (samples, 2), m, world x, y; NaN where
+    /// undefined; None without contacts.
+    #[getter]
+    fn center_of_pressure<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        per_sample(
+            py,
+            &nan_for_none(&self.file.trajectory.center_of_pressure),
+            &[2],
+        )
+    }
+
+    /// The whole-body centre of mass: (samples, 3), m; None for a massless model.
+    #[getter]
+    fn center_of_mass<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        per_sample(py, &self.file.trajectory.center_of_mass, &[3])
+    }
+
+    /// Its velocity: (samples, 3), m/s; None for a massless model.
+    #[getter]
+    fn center_of_mass_velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        per_sample(py, &self.file.trajectory.center_of_mass_velocity, &[3])
+    }
+
+    /// The net L5/S1 moment, the generalized forces of `l5_s1_joints`: (samples, 3),
+    /// N m; None for models without lumbar joints.
+    #[getter]
+    fn l5_s1_moment<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+        let tr = &self.file.trajectory;
+        per_sample(py, &tr.l5_s1_moment, &[tr.l5_s1_joints.len()])
+    }
+
+    /// The joints of `l5_s1_moment`, in its order.
+    #[getter]
+    fn l5_s1_joints(&self) -> Vec<String> {
+        self.file.trajectory.l5_s1_joints.clone()
+    }
+}
+
+/// Rows of one sample each as an array of shape (samples, *shape); None when empty.
+fn per_sample<'py>(
+    py: Python<'py>,
+    rows: &[Vec<f64>],
+    shape: &[usize],
+) -> Option<Bound<'py, PyArrayDyn<f64>>> {
+    if rows.is_empty() {
+        return None;
+    }
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let mut dims = vec![rows.len()];
+    dims.extend_from_slice(shape);
+    Some(array(py, flat, &dims))
+}
+
+fn nan_for_none(rows: &[Vec<Option<f64>>]) -> Vec<Vec<f64>> {
+    (rows.iter())
+        .map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect()
 }

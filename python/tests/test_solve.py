@@ -202,3 +202,12 @@ def test_ground_reaction_forces_hold_the_body_up(cli_solve):
     up = forces[:, :, 2].sum(axis=1)
     mean = float(np.sum(0.5 * (up[1:] + up[:-1]) * np.diff(r.time))) / r.final_time
     assert abs(mean - weight) < 1e-2 * weight
+    # The balance quantities are the command line's.
+    assert r.contact_names == ["block"]
+    np.testing.assert_allclose(r.contact_forces[:, 0, :], forces.sum(axis=1), rtol=0, atol=1e-12)
+    tr = expected["trajectory"]
+    for name in ("center_of_pressure", "center_of_mass", "center_of_mass_velocity"):
+        want = np.array(tr[name], dtype=float)
+        np.testing.assert_allclose(getattr(r, name), want, rtol=0, atol=1e-12, err_msg=name)
+    np.testing.assert_array_equal(r.contact_centers_of_pressure[:, 0, :], r.center_of_pressure)
+    assert r.l5_s1_moment is None and r.l5_s1_joints == []
