@@ -19,6 +19,7 @@
 //! byte-identical files.
 
 pub mod animate;
+pub mod ergonomics;
 pub mod export;
 mod kinematics;
 pub mod plot;

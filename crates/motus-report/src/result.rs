@@ -77,6 +77,10 @@ pub struct ResultFile {
     pub model: ModelSpec,
     /// The predicted motion.
     pub trajectory: Trajectory,
+    /// Ergonomic measures of the motion (`motus solve` adds them; see
+    /// [`crate::ergonomics`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ergonomics: Option<crate::ergonomics::Ergonomics>,
 }
 
 fn yes() -> bool {

@@ -51,7 +51,7 @@ pub fn outcome_message(outcome: &Outcome) -> String {
 pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFile {
     let o = outcome;
     let model = &task.problem.model;
-    ResultFile {
+    let mut result = ResultFile {
         status: o.solution.status.as_str().to_string(),
         message: outcome_message(o),
         formulation: task.method.formulation().as_str().to_string(),
@@ -98,7 +98,19 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
             qdd: o.trajectory.qdd.clone(),
             tau: o.trajectory.tau.clone(),
         },
-    }
+        ergonomics: None,
+    };
+    // Cannot fail: the trajectory is the model's and the lifting table was checked
+    // with the task (`ergonomics::check_lifting`).
+    result.ergonomics = crate::ergonomics::ergonomics(
+        &result,
+        model,
+        &task.problem.loads,
+        task.spec.lifting.as_ref(),
+        Path::new(task_name),
+    )
+    .ok();
+    result
 }
 
 impl ResultFile {

@@ -10,10 +10,12 @@
 //! The format, with every key, unit and default, is documented in `docs/task-format.md`.
 //! Errors name the file, the key and what is wrong, and unknown keys are errors.
 
+pub mod lifting;
 pub mod method;
 pub mod problem;
 pub mod spec;
 
+pub use lifting::{check_lifting, Coupling, LiftDuration, LiftingSpec};
 pub use method::{check_continuation, Collocation, Method, Scheme, Strategy, MAX_INTERVALS};
 pub use problem::{FinalTime, Problem, ResolvedPointBound, Term};
 pub use spec::*;
@@ -106,6 +108,9 @@ pub fn load_task(path: &Path, overrides: &MethodOverrides) -> Result<Task, TaskE
 pub fn build_task(spec: TaskSpec, file: &str, base: &Path) -> Result<Task, TaskError> {
     let ck = Ck { file };
     let problem = problem::build_problem(&spec, &ck, base)?;
+    if let Some(l) = &spec.lifting {
+        check_lifting(l, &problem.model, &problem.loads).map_err(|(k, m)| ck.err(k, m))?;
+    }
     let m = &spec.method;
     let in_method = |(key, message): (&str, String)| ck.err(format!("method.{key}"), message);
     let method = Method::of_spec(m).map_err(in_method)?;

@@ -413,6 +413,9 @@ pub struct TaskSpec {
     pub initial: Option<InitialSpec>,
     #[serde(default, rename = "final")]
     pub final_: FinalSpec,
+    /// Lifting settings for the NIOSH lifting equation; omitted: not a lifting task.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lifting: Option<super::lifting::LiftingSpec>,
     pub objective: Vec<TermSpec>,
     #[serde(default)]
     pub constraints: ConstraintSpec,

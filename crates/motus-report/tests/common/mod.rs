@@ -222,6 +222,7 @@ pub fn result_for(spec: &ModelSpec, traj: Trajectory, task: &str) -> ResultFile 
         task: task.into(),
         model: spec.clone(),
         trajectory: traj,
+        ergonomics: None,
     }
 }
 
