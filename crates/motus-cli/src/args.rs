@@ -83,6 +83,22 @@ pub enum Command {
         #[arg(long)]
         output: Option<PathBuf>,
     },
+    /// A subject model: segment lengths from ANSUR II, masses from de Leva (1996).
+    Subject(SubjectArgs),
+    /// Ergonomic measures of a result: joint torques against strength, the L5/S1
+    /// moment and, for a lifting task, the revised NIOSH lifting equation.
+    Ergonomics {
+        result_dir: PathBuf,
+        /// The task file (default: the one the result names).
+        #[arg(long)]
+        task: Option<PathBuf>,
+        /// JSON file to write (default: RESULT_DIR/ergonomics.json).
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Run a sweep of subjects x tasks x targets in parallel (resumable, shardable),
+    /// or merge shard outputs.
+    Batch(BatchArgs),
     /// Export a result as BVH, OpenSim .mot or CSV.
     Export {
         result_dir: PathBuf,
@@ -93,6 +109,77 @@ pub enum Command {
         /// Frames per second of the BVH.
         #[arg(long, default_value_t = 60.0)]
         fps: f64,
+    },
+}
+
+/// `motus subject`.
+#[derive(Args)]
+pub struct SubjectArgs {
+    /// male or female.
+    #[arg(long)]
+    pub sex: Option<String>,
+    /// Stature, m.
+    #[arg(long)]
+    pub stature: Option<f64>,
+    /// Body mass, kg.
+    #[arg(long)]
+    pub mass: Option<f64>,
+    /// Percentile (1-99) of the sex's ANSUR II stature.
+    #[arg(long)]
+    pub stature_percentile: Option<f64>,
+    /// Percentile (1-99) of the sex's ANSUR II body mass.
+    #[arg(long)]
+    pub mass_percentile: Option<f64>,
+    /// A surveyed ANSUR II subject (`subjectid`), with their own dimensions.
+    #[arg(long)]
+    pub ansur_id: Option<u64>,
+    /// The ANSUR II folder (default: $MOTUS_ANSUR2_DIR); only for --ansur-id.
+    #[arg(long)]
+    pub ansur2: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "upper-body")]
+    pub body: motus_population::Body,
+    /// The model file to write.
+    #[arg(long, short, default_value = "subject.toml")]
+    pub output: PathBuf,
+}
+
+/// `motus batch`.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct BatchArgs {
+    #[command(subcommand)]
+    pub command: Option<BatchCommand>,
+    /// The sweep file (subjects x tasks x targets; see docs/batch.md).
+    pub sweep: Option<PathBuf>,
+    /// Output folder: cases/, subjects/, summary.csv, summary.parquet, zone/.
+    #[arg(long, short, default_value = "batch")]
+    pub output: PathBuf,
+    /// Run shard I of N (0-based); default from SLURM_ARRAY_TASK_ID or
+    /// JOB_COMPLETION_INDEX when set, else the whole sweep.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// The ANSUR II folder (default: $MOTUS_ANSUR2_DIR).
+    #[arg(long)]
+    pub ansur2: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Subcommand)]
+pub enum BatchCommand {
+    /// Join shard outputs into the summary a single run writes.
+    Merge {
+        sweep: PathBuf,
+        /// The shards' output folders (default: --output, when they shared it).
+        dirs: Vec<PathBuf>,
+        #[arg(long, short, default_value = "batch")]
+        output: PathBuf,
+        #[arg(long)]
+        ansur2: Option<PathBuf>,
     },
 }
 

@@ -23,6 +23,7 @@ use std::sync::Arc;
 
 mod args;
 mod output;
+mod population;
 use args::{Cli, Command, ExportFormat, MethodArgs};
 use output::{check_output_dir, errln, outln};
 
@@ -94,6 +95,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
             output.as_deref(),
         )?),
         Command::Model { model } => Ok(model_command(&model)?),
+        Command::Subject(a) => Ok(population::subject_command(&a)?),
+        Command::Ergonomics {
+            result_dir,
+            task,
+            json,
+        } => Ok(population::ergonomics_command(
+            &result_dir,
+            task.as_deref(),
+            json.as_deref(),
+        )?),
+        Command::Batch(a) => population::batch_command(&a),
         Command::Plot { result_dir, output } => {
             let (result, model) = read_result(&result_dir)?;
             let out = output.unwrap_or_else(|| result_dir.clone());

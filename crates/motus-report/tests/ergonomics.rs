@@ -115,7 +115,7 @@ fn the_l5s1_moment_about_each_lumbar_axis_is_that_joints_torque() {
     let mut data = Data::<f64>::new(&model);
     for seed in 0..5u64 {
         let f = |i: usize, k: u64| {
-            (((i as u64 * 7919 + k * 104729 + seed * 15485863) % 2000) as f64 / 1000.0 - 1.0)
+            ((i as u64 * 7919 + k * 104729 + seed * 15485863) % 2000) as f64 / 1000.0 - 1.0
         };
         let q: Vec<f64> = (0..n).map(|i| 0.4 * f(i, 1)).collect();
         let qd: Vec<f64> = (0..n).map(|i| 1.5 * f(i, 2)).collect();
