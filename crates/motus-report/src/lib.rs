@@ -21,6 +21,7 @@
 //! byte-identical files.
 
 pub mod animate;
+pub mod ergonomics;
 pub mod export;
 pub mod files;
 mod kinematics;
