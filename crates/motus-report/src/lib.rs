@@ -24,6 +24,7 @@
 
 pub mod animate;
 pub mod balance;
+pub mod ergonomics;
 pub mod export;
 pub mod files;
 mod kinematics;

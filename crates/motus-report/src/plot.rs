@@ -124,8 +124,9 @@ pub fn plot_result(
     Ok(written)
 }
 
-/// Registers the embedded font as plotters' `sans-serif` family (once per process).
-fn register_font() -> Result<(), String> {
+/// Registers the embedded font as plotters' `sans-serif` family (once per process), for
+/// every figure drawn with plotters.
+pub fn register_font() -> Result<(), String> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()

@@ -121,11 +121,22 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
                 .then_some(task.problem.ground.height),
             ..Default::default()
         },
+        ergonomics: None,
     };
     // The trajectory is the model's own, so the balance quantities always compute; a
     // failed solve's non-finite samples give non-finite values, as its motion has.
     let computed = add_balance(&mut result.trajectory, model);
     debug_assert!(computed.is_ok(), "{computed:?}");
+    // Cannot fail: the trajectory is the model's and the lifting table was checked
+    // with the task (`ergonomics::check_lifting`).
+    result.ergonomics = crate::ergonomics::ergonomics(
+        &result,
+        model,
+        &task.problem.loads,
+        task.spec.lifting.as_ref(),
+        Path::new(task_name),
+    )
+    .ok();
     result
 }
 

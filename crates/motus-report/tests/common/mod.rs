@@ -223,6 +223,7 @@ pub fn result_for(spec: &ModelSpec, traj: Trajectory, task: &str) -> ResultFile 
         trajectory_csv_checksum: None,
         model: spec.clone(),
         trajectory: traj,
+        ergonomics: None,
     }
 }
 
