@@ -223,7 +223,7 @@ class Result:
         """(samples, 3), m/s; None for a massless model."""
     @property
     def l5_s1_moment(self) -> Optional[FloatArray]:
-        """(samples, 3), N m: the generalized forces of `l5_s1_joints`; None without lumbar joints."""
+        """(samples, 3), N m: the net moment about L5/S1 along the axes of `l5_s1_joints`; None without lumbar joints."""
     @property
     def l5_s1_joints(self) -> List[str]: ...
 

@@ -390,7 +390,7 @@ impl SolveResult {
         per_sample(py, &self.file.trajectory.center_of_mass_velocity, &[3])
     }
 
-    /// The net L5/S1 moment, the generalized forces of `l5_s1_joints`: (samples, 3),
+    /// The net moment about L5/S1 along the axes of `l5_s1_joints`: (samples, 3),
     /// N m; None for models without lumbar joints.
     #[getter]
     fn l5_s1_moment<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArrayDyn<f64>>> {

@@ -1,6 +1,7 @@
 //! What holds a body up, per sample of a result: the ground reaction force of each
 //! contact (a foot), the centres of pressure on the ground plane, the whole-body centre
-//! of mass and its velocity, and the net moment at L5/S1; the support polygon for plots.
+//! of mass and its velocity, and the net moment at L5/S1 along the lumbar joints' axes;
+//! the support polygon for plots.
 //!
 //! The centre of pressure of forces F_p at points r_p is the point P of the plane
 //! z = h about which their moment has no horizontal part (as a force plate reports it):
@@ -9,16 +10,17 @@
 //! the F_z-weighted mean of the points, so it lies in their convex hull when every
 //! F_z >= 0. It is undefined (`None`) while F_z <= [`COP_MIN_FORCE`] x the body's weight.
 
+use crate::ergonomics::spine_moment;
 use crate::kinematics::{joint_columns, reorder};
 use crate::result::Trajectory;
 use motus_model::dynamics::{center_of_mass_motion, forward_kinematics, point_position};
-use motus_model::{Data, Model};
+use motus_model::{Data, ExternalForce, Model};
 
 /// Below this fraction of the body's weight (m |g|) of vertical force a centre of
 /// pressure is not defined (written `null`, an empty CSV field).
 pub const COP_MIN_FORCE: f64 = 1e-3;
 
-/// The prefix of the joints whose generalized forces are the L5/S1 moment (OpenSim's
+/// The prefix of the joints along whose axes the L5/S1 moment is given (OpenSim's
 /// lumbar_extension, lumbar_bending, lumbar_rotation).
 pub const LUMBAR_PREFIX: &str = "lumbar_";
 
@@ -117,10 +119,16 @@ pub fn contact_point_positions(
 }
 
 /// Fills the balance arrays of `traj` (which has its motion, its contact points,
-/// forces, `contacts` and `ground_height`): per-contact forces and centres of pressure
-/// and the combined one (with contacts), the centre of mass and its velocity (when the
-/// model has mass), the L5/S1 moment (when the model has lumbar joints).
-pub fn add_balance(traj: &mut Trajectory, model: &Model) -> Result<(), String> {
+/// forces, `contacts` and `ground_height`; `loads` are the task's external forces):
+/// per-contact forces and centres of pressure and the combined one (with contacts), the
+/// centre of mass and its velocity (when the model has mass), the L5/S1 moment (when the
+/// model has lumbar joints: the net moment on the body above L5/S1 about the L5/S1
+/// point, [`spine_moment`], along each lumbar joint's axis).
+pub fn add_balance(
+    traj: &mut Trajectory,
+    model: &Model,
+    loads: &[ExternalForce],
+) -> Result<(), String> {
     let cols = joint_columns(traj, model)?;
     let mass = model.total_mass();
     if mass > 0.0 {
@@ -142,13 +150,30 @@ pub fn add_balance(traj: &mut Trajectory, model: &Model) -> Result<(), String> {
     let lumbar: Vec<usize> = (0..model.dof())
         .filter(|&j| model.joints[j].name.starts_with(LUMBAR_PREFIX))
         .collect();
-    if !lumbar.is_empty() {
+    if let Some(&root) = lumbar.first() {
         traj.l5_s1_joints = lumbar
             .iter()
             .map(|&j| model.joints[j].name.clone())
             .collect();
-        traj.l5_s1_moment = (traj.tau.iter())
-            .map(|tau| lumbar.iter().map(|&j| tau[cols[j]]).collect())
+        let mut data = Data::<f64>::new(model);
+        traj.l5_s1_moment = (0..traj.len())
+            .map(|k| {
+                let (q, qd, qdd) = (
+                    reorder(&traj.q[k], &cols),
+                    reorder(&traj.qd[k], &cols),
+                    reorder(&traj.qdd[k], &cols),
+                );
+                let moment = spine_moment(model, root, &q, &qd, &qdd, loads);
+                forward_kinematics(model, &mut data, &q);
+                (lumbar.iter())
+                    .map(|&j| {
+                        let axis = model.joints[j]
+                            .parent
+                            .map_or([0.0, 0.0, 1.0], |p| data.world_rotation[p].col(2).0);
+                        (0..3).map(|a| axis[a] * moment[a]).sum()
+                    })
+                    .collect()
+            })
             .collect();
     }
     if traj.contacts.is_empty() || traj.forces.is_empty() {

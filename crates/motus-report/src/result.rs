@@ -186,10 +186,11 @@ pub struct Trajectory {
     /// Its velocity, m/s, world x, y, z.
     #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
     pub center_of_mass_velocity: Vec<Vec<f64>>,
-    /// The lumbar joints whose generalized forces make up `l5_s1_moment`.
+    /// The lumbar joints along whose axes `l5_s1_moment` is given.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub l5_s1_joints: Vec<String>,
-    /// Net moment at L5/S1, N m: the generalized forces of `l5_s1_joints`.
+    /// Net moment on the body above L5/S1 about the L5/S1 point, N m, along each joint
+    /// of `l5_s1_joints` (its axis in the world at that sample).
     #[serde(default, with = "num_matrix", skip_serializing_if = "Vec::is_empty")]
     pub l5_s1_moment: Vec<Vec<f64>>,
 }

@@ -125,7 +125,7 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
     };
     // The trajectory is the model's own, so the balance quantities always compute; a
     // failed solve's non-finite samples give non-finite values, as its motion has.
-    let computed = add_balance(&mut result.trajectory, model);
+    let computed = add_balance(&mut result.trajectory, model, &task.problem.loads);
     debug_assert!(computed.is_ok(), "{computed:?}");
     // Cannot fail: the trajectory is the model's and the lifting table was checked
     // with the task (`ergonomics::check_lifting`).

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{solved_block, temp_dir};
-use motus_model::dynamics::{center_of_mass, forward_kinematics, point_jacobian};
+use motus_model::dynamics::{center_of_mass, forward_kinematics, inverse_dynamics, point_jacobian};
 use motus_model::{builtin, Data};
 use motus_report::balance::{add_balance, center_of_pressure, support_polygon, COP_MIN_FORCE};
 use motus_report::{read_result_dir, write_result_dir};
@@ -151,7 +151,7 @@ fn an_undefined_center_of_pressure_is_null_in_json_and_empty_in_csv() {
     for p in 0..4 {
         tr.forces[3][3 * p..3 * p + 3].copy_from_slice(&[0.0, 0.0, 0.25 * COP_MIN_FORCE * weight]);
     }
-    add_balance(tr, &model).unwrap();
+    add_balance(tr, &model, &[]).unwrap();
     assert_eq!(tr.center_of_pressure[3], vec![None, None]);
     assert_eq!(tr.contact_centers_of_pressure[3], vec![None, None]);
     assert!(tr.center_of_pressure[4][0].is_some());
@@ -170,20 +170,67 @@ fn an_undefined_center_of_pressure_is_null_in_json_and_empty_in_csv() {
 }
 
 #[test]
-fn the_l5_s1_moment_is_the_lumbar_joints_generalized_forces() {
+fn the_l5_s1_moment_is_the_lumbar_joints_forces_about_axes_through_l5_s1() {
     let model = builtin("whole_body").unwrap();
     let n = model.dof();
     let mut traj = common::motion(&model, &vec![0.0; n], &model.q_natural(), 1.0, 5);
-    add_balance(&mut traj, &model).unwrap();
+    // A static flexed posture last: trunk 0.5 rad forward.
+    let flexion = model.joint_index("lumbar_extension").unwrap();
+    let mut bent = vec![0.0; n];
+    bent[flexion] = -0.5;
+    traj.q[4] = bent;
+    traj.qd[4] = vec![0.0; n];
+    traj.qdd[4] = vec![0.0; n];
+    add_balance(&mut traj, &model, &[]).unwrap();
     assert_eq!(
         traj.l5_s1_joints,
         vec!["lumbar_extension", "lumbar_bending", "lumbar_rotation"]
     );
-    for (moment, tau) in traj.l5_s1_moment.iter().zip(&traj.tau) {
-        for (name, m) in traj.l5_s1_joints.iter().zip(moment) {
-            assert_eq!(*m, tau[model.joint_index(name).unwrap()]);
+    let mut data = Data::<f64>::new(&model);
+    for k in 0..5 {
+        let tau = inverse_dynamics(
+            &model,
+            &mut data,
+            &traj.q[k],
+            &traj.qd[k],
+            &traj.qdd[k],
+            &[],
+        )
+        .to_vec();
+        // Bending and axial rotation turn about axes through L5/S1: the moment along
+        // them is the joint's generalized force (Newton-Euler on the trunk against RNEA).
+        for (i, name) in traj.l5_s1_joints.iter().enumerate().skip(1) {
+            let want = tau[model.joint_index(name).unwrap()];
+            let got = traj.l5_s1_moment[k][i];
+            assert!(
+                (got - want).abs() < 1e-9 * want.abs().max(1.0),
+                "{name} at {k}: {got} vs {want}"
+            );
         }
     }
+    // Extension turns about the hip axis, 0.100 m below L5/S1: standing still, its
+    // generalized force carries the trunk's weight on that lever too.
+    let above: f64 = (0..n)
+        .filter(|&j| model.supports(flexion, j))
+        .map(|j| model.links[j].mass)
+        .sum();
+    let tau = inverse_dynamics(
+        &model,
+        &mut data,
+        &traj.q[4],
+        &traj.qd[4],
+        &traj.qdd[4],
+        &[],
+    )
+    .to_vec();
+    let lever = 0.1 * 0.5f64.sin() * above * 9.81;
+    let got = traj.l5_s1_moment[4][0];
+    assert!(
+        (tau[flexion] - got - lever).abs() < 1e-9 * lever,
+        "{} - {got} vs {lever}",
+        tau[flexion]
+    );
+    assert!(lever > 10.0);
     // No contacts, no contact arrays; the centre of mass is there.
     assert!(traj.contact_forces.is_empty() && traj.center_of_pressure.is_empty());
     assert_eq!(traj.center_of_mass.len(), 5);

@@ -201,7 +201,7 @@ fn a_result_on_the_ground_gets_its_forces_and_its_centre_of_pressure_drawn() {
     back.name = "back".into();
     back.points.drain(..2);
     tr.contacts = vec![front, back];
-    motus_report::balance::add_balance(tr, &model).unwrap();
+    motus_report::balance::add_balance(tr, &model, &[]).unwrap();
     let dir = temp_dir("plots-ground");
     let files = plot_result(&result, &model, &dir).unwrap();
     assert_eq!(files.len(), 12);
