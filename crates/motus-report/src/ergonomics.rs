@@ -27,6 +27,7 @@
 //!   sagittal (world +x) direction; D = |V_destination - V_origin|. The task's RWL and
 //!   LI are the origin's and the destination's lower and higher.
 
+pub use crate::measures::{Ergonomics, JointLoad, NioshEnd, NioshResult, SpineMoment};
 use crate::result::ResultFile;
 use crate::ReportError;
 use motus_model::dynamics::{forward_kinematics, point_position};
@@ -34,81 +35,7 @@ use motus_model::spatial::M3;
 use motus_model::{Data, ExternalForce, Model};
 use motus_ocp::task::{Coupling, LiftDuration, LiftingSpec};
 use num_dual::HyperDual64;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// All measures of one result.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Ergonomics {
-    pub joints: Vec<JointLoad>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub l5s1: Option<SpineMoment>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub niosh: Option<NioshResult>,
-}
-
-/// One joint's torque measures (N m, or N for a prismatic joint).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointLoad {
-    pub joint: String,
-    pub peak: f64,
-    pub rms: f64,
-    /// Peak torque as % of the limit in its sense; absent for an unlimited joint.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub peak_percent_of_limit: Option<f64>,
-}
-
-/// The net moment at L5/S1, N m.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SpineMoment {
-    /// The joint whose subtree is the body above L5/S1.
-    pub joint: String,
-    /// Peak of |M|.
-    pub peak: f64,
-    /// RMS of |M| in time.
-    pub rms: f64,
-    /// Peak |M_x|, |M_y|, |M_z| (world: lateral bending, flexion-extension, axial
-    /// twisting for an upright trunk).
-    pub peak_components: [f64; 3],
-}
-
-/// The revised NIOSH lifting equation at both ends of a lift.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NioshResult {
-    pub load_kg: f64,
-    pub frequency: f64,
-    pub duration: LiftDuration,
-    pub coupling: Coupling,
-    /// Vertical travel distance, cm.
-    pub d_cm: f64,
-    pub origin: NioshEnd,
-    pub destination: NioshEnd,
-    /// min(origin, destination), kg
-    pub rwl: f64,
-    /// max(origin, destination)
-    pub lifting_index: f64,
-}
-
-/// One end of a lift: locations (cm, deg), multipliers and limits.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NioshEnd {
-    pub h_cm: f64,
-    pub v_cm: f64,
-    pub a_deg: f64,
-    pub hm: f64,
-    pub vm: f64,
-    pub dm: f64,
-    pub am: f64,
-    pub fm: f64,
-    pub cm: f64,
-    pub rwl: f64,
-    pub lifting_index: f64,
-}
 
 /// The task variables of one end of a lift, in the manual's units.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -25,6 +25,7 @@ pub mod ergonomics;
 pub mod export;
 pub mod files;
 mod kinematics;
+pub mod measures;
 pub mod plot;
 pub mod result;
 pub mod solved;

@@ -84,7 +84,7 @@ pub struct ResultFile {
     /// Ergonomic measures of the motion (`motus solve` adds them; see
     /// [`crate::ergonomics`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ergonomics: Option<crate::ergonomics::Ergonomics>,
+    pub ergonomics: Option<crate::measures::Ergonomics>,
 }
 
 fn yes() -> bool {
