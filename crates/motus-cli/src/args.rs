@@ -94,6 +94,28 @@ pub enum Command {
         #[arg(long, default_value_t = 60.0)]
         fps: f64,
     },
+    /// Compare a predicted motion with a measured OpenSim motion (.mot): RMSE and r per
+    /// mapped joint, as a table, a CSV file and overlaid curves.
+    CompareMotion {
+        result_dir: PathBuf,
+        /// OpenSim storage file (a "Coordinates" .mot, e.g. inverse kinematics).
+        measured: PathBuf,
+        /// OpenSim-to-motus mapping (default: the one shipped with the result's built-in model).
+        #[arg(long)]
+        mapping: Option<PathBuf>,
+        /// CSV of the table (default: RESULT_DIR/compare_motion.csv).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// SVG of the overlaid joint curves (default: RESULT_DIR/compare_motion.svg).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Start of the measured window, s (default: the file's first frame).
+        #[arg(long = "from", allow_negative_numbers = true)]
+        from: Option<f64>,
+        /// End of the measured window, s (default: the file's last frame).
+        #[arg(long = "to", allow_negative_numbers = true)]
+        to: Option<f64>,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]

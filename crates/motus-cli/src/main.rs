@@ -150,6 +150,57 @@ fn run(cli: Cli) -> Result<(), Failure> {
             written.with_context(|| format!("cannot export {}", result_dir.display()))?;
             Ok(outln!("{}", out.display())?)
         }
+        Command::CompareMotion {
+            result_dir,
+            measured,
+            mapping,
+            csv,
+            plot,
+            from,
+            to,
+        } => {
+            let (result, model) = read_result(&result_dir)?;
+            let result_file = result_dir.join("result.json");
+            let mapping = motus_report::compare_motion::result_mapping(
+                &result,
+                &model,
+                mapping.as_deref(),
+                &result_file,
+            )?;
+            let storage = motus_report::compare_motion::read_storage(&measured)?;
+            let comparison = motus_report::compare_motion::compare_motion(
+                &result,
+                &model,
+                &mapping,
+                &storage,
+                from,
+                to,
+                &result_file,
+            )?;
+            let csv = csv.unwrap_or_else(|| result_dir.join("compare_motion.csv"));
+            let plot = plot.unwrap_or_else(|| result_dir.join("compare_motion.svg"));
+            for (flag, path) in [("--csv", &csv), ("--plot", &plot)] {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir).map_err(|e| ReportError::Write {
+                        file: dir.display().to_string(),
+                        message: format!("cannot create the directory for {flag}: {e}"),
+                    })?;
+                }
+                check_writable_file(path).map_err(|e| anyhow!("{flag}: {e}"))?;
+            }
+            outln!("{}", comparison.markdown().trim_end())?;
+            write_atomically(&csv, comparison.csv().as_bytes()).map_err(anyhow::Error::from)?;
+            comparison
+                .write_svg(
+                    &plot,
+                    &result_dir.display().to_string(),
+                    &measured.display().to_string(),
+                )
+                .map_err(anyhow::Error::from)?;
+            errln!("wrote {}", csv.display());
+            errln!("wrote {}", plot.display());
+            Ok(())
+        }
     }
 }
 

@@ -130,26 +130,44 @@ impl Samples {
 pub struct Profile {
     pub start: Vec<f64>,
     pub end: Vec<f64>,
-    /// Minimum-jerk blend (else linear).
+    /// Postures (s, q) passed through on the way, in increasing s inside (0, 1): the
+    /// profile runs piece by piece between them.
+    pub via: Vec<(f64, Vec<f64>)>,
+    /// Minimum-jerk blend on every piece (else linear).
     pub rest_to_rest: bool,
 }
 
 impl Profile {
     /// q(s) and dq/ds.
     pub fn eval(&self, s: f64, q: &mut [f64], dq: &mut [f64]) {
-        let (b, db) = if self.rest_to_rest {
-            let s2 = s * s;
+        // The piece [s0, s1] holding s, from posture a to posture b.
+        let mut s0 = 0.0;
+        let mut a = &self.start;
+        let mut piece = (1.0, &self.end);
+        for (sv, qv) in &self.via {
+            if s <= *sv {
+                piece = (*sv, qv);
+                break;
+            }
+            s0 = *sv;
+            a = qv;
+        }
+        let (s1, b) = piece;
+        let width = s1 - s0;
+        let u = (s - s0) / width;
+        let (blend, rate) = if self.rest_to_rest {
+            let u2 = u * u;
             (
-                s2 * s * (10.0 - 15.0 * s + 6.0 * s2),
-                30.0 * s2 * (1.0 - 2.0 * s + s2),
+                u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
+                30.0 * u2 * (1.0 - 2.0 * u + u2),
             )
         } else {
-            (s, 1.0)
+            (u, 1.0)
         };
         for j in 0..q.len() {
-            let d = self.end[j] - self.start[j];
-            q[j] = self.start[j] + b * d;
-            dq[j] = db * d;
+            let d = b[j] - a[j];
+            q[j] = a[j] + blend * d;
+            dq[j] = rate * d / width;
         }
     }
 }

@@ -13,7 +13,9 @@
 //! * [`animate`] — [`write_animation_html`];
 //! * [`solved`] — [`result_file`], the result file of a solve;
 //! * [`states`] — recorded motions as tables (the states CSV of `inverse-dynamics`);
-//! * [`table`] — [`comparison_markdown`], [`comparison_csv`].
+//! * [`table`] — [`comparison_markdown`], [`comparison_csv`];
+//! * [`compare_motion`] — a predicted motion against a measured OpenSim `.mot`
+//!   ([`compare_motion::compare_motion`]): RMSE and r per mapped joint, overlaid curves.
 //!
 //! Library code never prints and never panics on bad input: every failure is a
 //! [`ReportError`] naming the file concerned and what is wrong. Every file is written
@@ -21,6 +23,7 @@
 //! byte-identical files.
 
 pub mod animate;
+pub mod compare_motion;
 pub mod export;
 pub mod files;
 mod kinematics;

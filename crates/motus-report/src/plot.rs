@@ -136,27 +136,36 @@ fn register_font() -> Result<(), String> {
 type DrawResult<E> = Result<(), DrawingAreaErrorKind<E>>;
 
 /// A figure that can be drawn on any backend.
-trait Figure {
+pub(crate) trait Figure {
     fn size(&self) -> (u32, u32);
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB::ErrorType>;
+}
+
+fn plot_err(path: &Path, e: String) -> ReportError {
+    ReportError::Plot {
+        file: path.display().to_string(),
+        message: e,
+    }
+}
+
+/// Draws `fig` as an SVG file at `svg_path`.
+pub(crate) fn write_svg<F: Figure>(fig: &F, svg_path: &Path) -> Result<(), ReportError> {
+    register_font().map_err(|m| plot_err(svg_path, m))?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
+        fig.draw(&root)
+            .and_then(|_| root.present())
+            .map_err(|e| plot_err(svg_path, e.to_string()))?;
+    }
+    write_atomically(svg_path, svg.as_bytes())
 }
 
 /// Draws `fig` to `dir/stem.svg` and `dir/stem.png`.
 fn save<F: Figure>(fig: &F, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, ReportError> {
     let (w, h) = fig.size();
     let svg_path = dir.join(format!("{stem}.svg"));
-    let plot_err = |path: &Path, e: String| ReportError::Plot {
-        file: path.display().to_string(),
-        message: e,
-    };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        fig.draw(&root)
-            .and_then(|_| root.present())
-            .map_err(|e| plot_err(&svg_path, e.to_string()))?;
-    }
-    write_atomically(&svg_path, svg.as_bytes())?;
+    write_svg(fig, &svg_path)?;
 
     let png_path = dir.join(format!("{stem}.png"));
     let mut pixels = vec![255u8; w as usize * h as usize * 3];
@@ -183,18 +192,35 @@ fn save<F: Figure>(fig: &F, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, Repo
 }
 
 /// One joint's curve against time.
-struct Panel {
-    title: String,
-    unit: &'static str,
-    points: Vec<(f64, f64)>,
+pub(crate) struct Panel {
+    pub title: String,
+    pub unit: &'static str,
+    pub points: Vec<(f64, f64)>,
     /// Finite limits, drawn dashed.
-    limits: Vec<f64>,
+    pub limits: Vec<f64>,
 }
 
-struct JointGrid {
-    title: String,
-    subtitle: String,
-    panels: Vec<Panel>,
+pub(crate) struct JointGrid {
+    pub title: String,
+    pub subtitle: String,
+    pub panels: Vec<Panel>,
+}
+
+/// A [`JointGrid`] with a second curve in every panel (a measured motion), in orange.
+pub(crate) struct OverlaidGrid {
+    pub grid: JointGrid,
+    /// One curve per panel, in the panels' order.
+    pub overlays: Vec<Vec<(f64, f64)>>,
+}
+
+impl Figure for OverlaidGrid {
+    fn size(&self) -> (u32, u32) {
+        self.grid.size()
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB::ErrorType> {
+        self.grid.draw_with(root, &self.overlays)
+    }
 }
 
 /// `s` shortened with an ellipsis to fit about `width` pixels at `font` pixels.
@@ -271,17 +297,30 @@ impl Figure for JointGrid {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB::ErrorType> {
+        self.draw_with(root, &[])
+    }
+}
+
+impl JointGrid {
+    /// Draws the grid with `overlays[k]` (when there is one) as a second curve in panel k.
+    fn draw_with<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        overlays: &[Vec<(f64, f64)>],
+    ) -> DrawResult<DB::ErrorType> {
         root.fill(&WHITE)?;
         let (title, body) = root.split_vertically(50);
         draw_header(&title, &[&self.title, &self.subtitle])?;
         let (cols, rows) = self.grid();
         let cells = body.split_evenly((rows, cols));
-        for (panel, area) in self.panels.iter().zip(cells.iter()) {
+        for (k, (panel, area)) in self.panels.iter().zip(cells.iter()).enumerate() {
+            let overlay = overlays.get(k).map_or(&[][..], Vec::as_slice);
             let (t0, t1) = padded_time(&panel.points);
             let (y0, y1) = padded_range(
                 panel
                     .points
                     .iter()
+                    .chain(overlay)
                     .map(|p| p.1)
                     .chain(panel.limits.iter().copied()),
             );
@@ -307,6 +346,9 @@ impl Figure for JointGrid {
                     5,
                     LIMIT.stroke_width(1),
                 ))?;
+            }
+            for run in finite_runs(overlay) {
+                chart.draw_series(LineSeries::new(run.iter().copied(), POINT.stroke_width(2)))?;
             }
             for run in finite_runs(&panel.points) {
                 chart.draw_series(LineSeries::new(run.iter().copied(), LINE.stroke_width(2)))?;

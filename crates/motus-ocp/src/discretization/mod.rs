@@ -255,6 +255,31 @@ impl Discretization {
         }
     }
 
+    /// The form of q_j at any s: [`Self::forms_at`]'s, except that between two nodes of
+    /// central differences (which define q at nodes only) it interpolates them linearly.
+    pub fn position_form_at(&self, joint: usize, s: f64) -> LinearForm {
+        if self.kind != DiscretizationKind::CentralDifference {
+            return self.forms_at(s).q[joint].clone();
+        }
+        let x = (s * self.intervals as f64).clamp(0.0, self.intervals as f64);
+        let i = (x.floor() as usize).min(self.intervals);
+        let u = x - i as f64;
+        if u < 1e-12 || i == self.intervals {
+            return self.points[i].q[joint].clone();
+        }
+        let (a, b) = (&self.points[i].q[joint], &self.points[i + 1].q[joint]);
+        let mut terms: Vec<(usize, f64)> = Vec::new();
+        let scaled =
+            |f: &LinearForm, c: f64| f.terms.iter().map(|&(v, k)| (v, k * c)).collect::<Vec<_>>();
+        for (v, k) in scaled(a, 1.0 - u).into_iter().chain(scaled(b, u)) {
+            match terms.iter_mut().find(|t| t.0 == v) {
+                Some(t) => t.1 += k,
+                None => terms.push((v, k)),
+            }
+        }
+        LinearForm { terms }
+    }
+
     /// Forms at any s (Hermite, B-spline, Chebyshev; CD only at nodes).
     pub fn forms_at(&self, s: f64) -> PointForms {
         let n = self.dof;

@@ -51,6 +51,7 @@ pub fn method_pairs(task: &Task) -> Result<Pairs, PairError> {
     let still = Profile {
         start: task.problem.q0.clone(),
         end: task.problem.q0.clone(),
+        via: Vec::new(),
         rest_to_rest: false,
     };
     for f in Formulation::ALL {

@@ -22,9 +22,10 @@
 use crate::blocks::ad::{jacobian, AdBuffers, LocalFunction, Scratch, D1, D2};
 use crate::blocks::collision::CollisionBlock;
 use crate::blocks::kinematic::{point_rows_hessian, KinematicWork};
+use crate::task::settle::Placed;
 use crate::task::{GuessChoice, Problem};
 use crate::trajectory::Profile;
-use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
+use motus_model::dynamics::{center_of_mass, forward_kinematics, point_jacobian, point_position};
 use motus_model::{Data, Model, Real};
 use motus_solve::{EvalError, HessianMode, Nlp, NlpDims, NlpSolver, SolverOptions};
 use std::sync::Arc;
@@ -221,8 +222,16 @@ pub fn default_profile(
     let linear = |end: Vec<f64>| Profile {
         start: p.q0.clone(),
         end,
+        via: Vec::new(),
         rest_to_rest: false,
     };
+    if !p.waypoints.is_empty() {
+        let end = p.q_final.as_deref().unwrap_or(&p.q0);
+        return Ok((
+            through_waypoints(p, end, guess != GuessChoice::Linear),
+            None,
+        ));
+    }
     if let Some(qf) = &p.q_final {
         return Ok((linear(qf.clone()), None));
     }
@@ -241,9 +250,89 @@ pub fn default_profile(
     let profile = Profile {
         start: p.q0.clone(),
         end,
+        via: Vec::new(),
         rest_to_rest,
     };
     Ok((profile, None))
+}
+
+/// How far a waypoint guess may leave a held contact point, m (a start, not a solution).
+const WAYPOINT_GUESS_MISS: f64 = 1e-3;
+
+/// A profile from q0 to `end` through a posture at each waypoint: the posture of the
+/// straight profile there, moved the least (minimum-norm Gauss-Newton steps) that gives
+/// the waypoint's joints their values while the points of the contacts that touch the
+/// ground both at the start and then stay where they are at q0, with the centre of mass
+/// over the same point of the floor (started a tenth of each joint's range inside its
+/// limits, each step put back inside them); the waypoint's values alone where no such
+/// posture is found. Piecewise linear, or
+/// with `smooth` and a task that starts and ends at rest, a minimum-jerk blend on every
+/// piece (at rest at the waypoints too).
+fn through_waypoints(p: &Problem, end: &[f64], smooth: bool) -> Profile {
+    let model = &p.model;
+    let mut data = motus_model::Data::<f64>::new(model);
+    forward_kinematics(model, &mut data, &p.q0);
+    let held_at = |s: f64| -> Vec<(Placed, usize, f64)> {
+        let mut rows = Vec::new();
+        for c in p.contacts.iter().filter(|c| c.active(0.0) && c.active(s)) {
+            for &pt in &c.points {
+                let point = &model.points[pt];
+                let x = point_position(&data, point.link, &point.position).0;
+                rows.extend((0..3).map(|axis| (Placed::Point(pt), axis, x[axis])));
+            }
+        }
+        // Balanced as at the start: the centre of mass over the same point of the
+        // floor (else the nearest posture leans forward on its ankles, knees straight).
+        if !rows.is_empty() {
+            let com = center_of_mass(model, &data).0;
+            rows.extend((0..2).map(|axis| (Placed::CenterOfMass, axis, com[axis])));
+        }
+        rows
+    };
+    let via = p
+        .waypoints
+        .iter()
+        .map(|w| {
+            let mut q: Vec<f64> =
+                p.q0.iter()
+                    .zip(end)
+                    .map(|(a, b)| a + w.s * (b - a))
+                    .collect();
+            for &(j, v) in &w.joints {
+                q[j] = v;
+            }
+            let plain = q.clone();
+            let fixed: Vec<usize> = w.joints.iter().map(|&(j, _)| j).collect();
+            // From a straight knee the steps cannot tell bending from hyperextending it
+            // (the leg's length changes with the square of the angle): start with every
+            // free joint at least a tenth of its range inside its limits.
+            for (j, v) in q.iter_mut().enumerate() {
+                let joint = &model.joints[j];
+                let margin = 0.1 * (joint.q_upper - joint.q_lower);
+                if !fixed.contains(&j) && margin.is_finite() && margin > 0.0 {
+                    *v = v.clamp(joint.q_lower + margin, joint.q_upper - margin);
+                }
+            }
+            let miss =
+                crate::task::settle::place_points(model, &mut q, &held_at(w.s), &fixed, true);
+            let within = crate::task::settle::check_limits(model, &q).is_ok();
+            (
+                w.s,
+                if miss <= WAYPOINT_GUESS_MISS && within {
+                    q
+                } else {
+                    plain
+                },
+            )
+        })
+        .collect();
+    let at_rest = |v: &[f64]| v.iter().all(|x| *x == 0.0);
+    Profile {
+        start: p.q0.clone(),
+        end: end.to_vec(),
+        via,
+        rest_to_rest: smooth && at_rest(&p.qd0) && p.qd_final.as_deref().is_some_and(at_rest),
+    }
 }
 
 /// The NLP of [`ik_posture`]: variables q, rows (targets x, y, z per point), (path

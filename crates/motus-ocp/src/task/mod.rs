@@ -12,11 +12,11 @@
 
 pub mod method;
 pub mod problem;
-mod settle;
+pub(crate) mod settle;
 pub mod spec;
 
 pub use method::{check_continuation, Collocation, Method, Scheme, Strategy, MAX_INTERVALS};
-pub use problem::{FinalTime, Problem, ResolvedPointBound, Term};
+pub use problem::{FinalTime, Problem, ResolvedPointBound, Term, Waypoint};
 pub use spec::*;
 
 use motus_model::ModelError;

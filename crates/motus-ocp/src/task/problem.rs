@@ -90,6 +90,15 @@ pub struct Ground {
     pub faces: usize,
 }
 
+/// Joint positions imposed at one interior normalized time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Waypoint {
+    /// s = t / T, strictly between 0 and 1.
+    pub s: f64,
+    /// (joint index, q_j(s T)).
+    pub joints: Vec<(usize, f64)>,
+}
+
 /// The validated optimal control problem.
 #[derive(Debug, Clone)]
 pub struct Problem {
@@ -101,6 +110,8 @@ pub struct Problem {
     pub qd_final: Option<Vec<f64>>,
     /// (point index, world target)
     pub final_points: Vec<(usize, [f64; 3])>,
+    /// Joint positions at interior times, in increasing time.
+    pub waypoints: Vec<Waypoint>,
     pub terms: Vec<(f64, Term)>,
     /// Bounds on q_j(t) at every evaluation point: joint limits intersected with the task's bounds.
     pub q_bounds: Vec<(f64, f64)>,
@@ -449,6 +460,18 @@ pub(super) fn build_problem(spec: &TaskSpec, ck: &Ck, base: &Path) -> Result<Pro
 
     let (contacts, ground) = contacts(spec, ck, &model, &mut q0, initial.on_ground, find_point)?;
     check_posture("initial.q", &q0)?;
+    let q_final = if spec.final_.return_to_initial {
+        if spec.final_.q.is_some() {
+            return Err(ck.err(
+                "final.return_to_initial",
+                "give `final.q` or `final.return_to_initial = true`, not both",
+            ));
+        }
+        Some(q0.clone())
+    } else {
+        spec.final_.q.clone()
+    };
+    let waypoints = waypoints(spec, ck, &model, &q_bounds)?;
 
     if spec.objective.is_empty() {
         return Err(ck.err("objective", "needs at least one term"));
@@ -604,9 +627,10 @@ pub(super) fn build_problem(spec: &TaskSpec, ck: &Ck, base: &Path) -> Result<Pro
         time,
         q0,
         qd0,
-        q_final: spec.final_.q.clone(),
+        q_final,
         qd_final: spec.final_.qd.clone(),
         final_points,
+        waypoints,
         terms,
         q_bounds,
         torque_bounds,
@@ -620,6 +644,62 @@ pub(super) fn build_problem(spec: &TaskSpec, ck: &Ck, base: &Path) -> Result<Pro
         ground,
         initial_heights,
     })
+}
+
+/// The task's `[[waypoints]]`, checked (times inside (0, 1) and distinct, known joints,
+/// finite values within the joints' bounds) and sorted by time.
+fn waypoints(
+    spec: &TaskSpec,
+    ck: &Ck,
+    model: &Model,
+    q_bounds: &[(f64, f64)],
+) -> Result<Vec<Waypoint>, TaskError> {
+    let mut out: Vec<(usize, Waypoint)> = Vec::with_capacity(spec.waypoints.len());
+    for (i, w) in spec.waypoints.iter().enumerate() {
+        let key = format!("waypoints[{i}]");
+        if !(w.time.is_finite() && w.time > 0.0 && w.time < 1.0) {
+            return Err(ck.err(
+                format!("{key}.time"),
+                format!(
+                    "must be a normalized time s = t / T strictly between 0 and 1 (the ends are `initial` and `final`), got {}",
+                    w.time
+                ),
+            ));
+        }
+        if let Some((k, _)) = out.iter().find(|(_, o)| o.s == w.time) {
+            return Err(ck.err(
+                format!("{key}.time"),
+                format!(
+                    "s = {} is also the time of waypoints[{k}]; give the joints of one time in one table",
+                    w.time
+                ),
+            ));
+        }
+        if w.joints.is_empty() {
+            return Err(ck.err(format!("{key}.joints"), "needs at least one joint"));
+        }
+        let mut joints = Vec::with_capacity(w.joints.len());
+        for (name, &v) in &w.joints {
+            let jkey = format!("{key}.joints.{name}");
+            let j = model
+                .joint_index(name)
+                .ok_or_else(|| ck.err(&jkey, format!("`{name}` is not a joint of the model")))?;
+            ck.finite(&jkey, &[v])?;
+            let (lo, hi) = q_bounds[j];
+            if v < lo - 1e-12 || v > hi + 1e-12 {
+                return Err(ck.err(
+                    &jkey,
+                    format!(
+                        "{v} is outside the bounds of `{name}` [{lo}, {hi}] (joint limits intersected with `joint_bounds`)"
+                    ),
+                ));
+            }
+            joints.push((j, v));
+        }
+        out.push((i, Waypoint { s: w.time, joints }));
+    }
+    out.sort_by(|a, b| a.1.s.total_cmp(&b.1.s));
+    Ok(out.into_iter().map(|(_, w)| w).collect())
 }
 
 /// An upper bound on the distance from the world origin of any point of the model:

@@ -103,6 +103,20 @@ pub struct FinalSpec {
     /// End-effector points that must reach a position at t = T.
     #[serde(default)]
     pub points: Vec<PointTarget>,
+    /// q(T) = q(0), the initial posture after `initial.on_ground` (a motion that comes
+    /// back to where it started); not together with `q`.
+    #[serde(default)]
+    pub return_to_initial: bool,
+}
+
+/// Joint positions imposed at one interior time (`[[waypoints]]`).
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    /// Normalized time s = t / T, 0 < s < 1.
+    pub time: f64,
+    /// q(s T) of named joints, rad or m.
+    pub joints: std::collections::BTreeMap<String, f64>,
 }
 
 /// One term of the weighted-sum objective (eq. 14).
@@ -427,6 +441,9 @@ pub struct TaskSpec {
     pub initial: Option<InitialSpec>,
     #[serde(default, rename = "final")]
     pub final_: FinalSpec,
+    /// Joint positions at interior times.
+    #[serde(default)]
+    pub waypoints: Vec<WaypointSpec>,
     pub objective: Vec<TermSpec>,
     #[serde(default)]
     pub constraints: ConstraintSpec,

@@ -166,6 +166,13 @@ pub(super) fn lay_out(p: &Problem, method: &Method) -> Result<Laid, Transcriptio
                     .into(),
             ));
         }
+        if !p.waypoints.is_empty() {
+            return Err(TranscriptionError::Unsupported(
+                "state variable elimination has no joint positions between its ends to impose \
+                 `waypoints` on (the motion is integrated from the torques); waypoints need dc or di"
+                    .into(),
+            ));
+        }
         if p.acceleration_bound.is_some()
             || !p.point_bounds.is_empty()
             || !p.collisions.is_empty()
@@ -505,6 +512,23 @@ pub(super) fn lay_out(p: &Problem, method: &Method) -> Result<Laid, Transcriptio
                     }
                     condition += 1;
                 }
+            }
+        }
+        // Waypoints: q_j(s) = value at interior times.
+        for (w, waypoint) in p.waypoints.iter().enumerate() {
+            for &(j, value) in &waypoint.joints {
+                let form = d.position_form_at(j, waypoint.s);
+                equate(
+                    &mut b,
+                    &mut x_lower,
+                    &mut x_upper,
+                    shift(&form),
+                    0.0,
+                    value,
+                    time_var,
+                    fixed_t,
+                    Site::fixed(Family::Waypoint(w)),
+                );
             }
         }
         for (r, e) in d.equalities.iter().enumerate() {

@@ -37,6 +37,8 @@ pub enum Family {
     Target(usize),
     /// Boundary condition r, in the order they are built.
     Boundary(usize),
+    /// A joint condition of `waypoints[w]` (in time order).
+    Waypoint(usize),
     /// Hermite acceleration continuity of joint j.
     Continuity(usize),
     /// A linear path bound of joint j: what it bounds (see `PathBound`).
