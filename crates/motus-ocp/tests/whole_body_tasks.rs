@@ -62,3 +62,84 @@ fn reach_high_reaches_the_shelf_standing_on_both_feet() {
         );
     }
 }
+
+/// The squat from its file (Chebyshev on 10 intervals; coarser meshes end locally
+/// infeasible): the pelvis reaches the depth half way, the body comes back to where it
+/// started, the feet stay planted and the ground only pushes.
+#[test]
+fn the_squat_reaches_its_depth_and_stands_up_again() {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/squat.toml");
+    let t = load_task(&path, &Default::default()).unwrap();
+    let (o, _) = solve_task(
+        &t,
+        &AutoSolver,
+        &SolverOptions::default(),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    let p = &t.problem;
+    let model = &p.model;
+    let tr = &o.trajectory;
+    let pelvis = model.joint_index("pelvis_z").unwrap();
+    let (s, depth) = (p.waypoints[0].s, p.waypoints[0].joints[0].1);
+    assert_eq!(p.waypoints[0].joints[0].0, pelvis);
+    // The depth at s (a Chebyshev node of this mesh), the lowest the pelvis goes to
+    // within a centimetre, and a real squat: 0.2 m and more below the start.
+    let t_half = s * tr.time.last().unwrap();
+    let k = (0..tr.time.len())
+        .min_by(|&a, &b| {
+            (tr.time[a] - t_half)
+                .abs()
+                .total_cmp(&(tr.time[b] - t_half).abs())
+        })
+        .unwrap();
+    assert!(
+        (tr.time[k] - t_half).abs() < 1e-9,
+        "a sample at the waypoint"
+    );
+    assert!(
+        (tr.q[k][pelvis] - depth).abs() < 1e-6,
+        "{} vs {depth}",
+        tr.q[k][pelvis]
+    );
+    let lowest = tr.q.iter().map(|q| q[pelvis]).fold(f64::INFINITY, f64::min);
+    assert!(lowest > depth - 0.01, "the pelvis went down to {lowest}");
+    assert!(p.q0[pelvis] - depth > 0.2);
+    let knee = model.joint_index("r_knee_flexion").unwrap();
+    assert!(tr.q[k][knee] > 0.8, "the knees bend: {}", tr.q[k][knee]);
+    let last = tr.q.last().unwrap();
+    for (j, (a, b)) in last.iter().zip(&p.q0).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-6,
+            "joint {j} ends at {a}, started at {b}"
+        );
+    }
+    let mut data = Data::<f64>::new(model);
+    let position = |data: &Data<f64>, i: usize| {
+        point_position(data, model.points[i].link, &model.points[i].position).0
+    };
+    let feet: Vec<usize> = p.contacts.iter().flat_map(|c| c.points.clone()).collect();
+    forward_kinematics(model, &mut data, &p.q0);
+    let start: Vec<[f64; 3]> = feet.iter().map(|&i| position(&data, i)).collect();
+    forward_kinematics(model, &mut data, &tr.q[k]);
+    for (c, &i) in feet.iter().enumerate() {
+        let x = position(&data, i);
+        for a in 0..3 {
+            assert!(
+                (x[a] - start[c][a]).abs() < 1e-6,
+                "{} moved",
+                model.points[i].name
+            );
+        }
+    }
+    let weight = model.total_mass() * 9.81;
+    for f in &tr.forces {
+        assert!(
+            f.chunks(3).all(|p| p[2] >= -1e-6 * weight),
+            "the ground pulls: {f:?}"
+        );
+    }
+}

@@ -260,14 +260,14 @@ pub fn default_profile(
 const WAYPOINT_GUESS_MISS: f64 = 1e-3;
 
 /// A profile from q0 to `end` through a posture at each waypoint: the posture of the
-/// straight profile there, moved the least (minimum-norm Gauss-Newton steps) that gives
-/// the waypoint's joints their values while the points of the contacts that touch the
-/// ground both at the start and then stay where they are at q0, with the centre of mass
-/// over the same point of the floor (started a tenth of each joint's range inside its
-/// limits, each step put back inside them); the waypoint's values alone where no such
-/// posture is found. Piecewise linear, or
-/// with `smooth` and a task that starts and ends at rest, a minimum-jerk blend on every
-/// piece (at rest at the waypoints too).
+/// straight profile there with the waypoint's joints at their values, moved the least
+/// (minimum-norm Gauss-Newton steps of the other joints that carry a held point) that
+/// keeps the points of the contacts that touch the ground at the start and then where
+/// they are at q0, with the centre of mass over the same point of the floor (started a
+/// tenth of each joint's range inside its limits, each step put back inside them); the
+/// waypoint's values alone where no such posture is found. Piecewise linear, or with
+/// `smooth` and a task that starts and ends at rest, a minimum-jerk blend on every piece
+/// (at rest at the waypoints too).
 fn through_waypoints(p: &Problem, end: &[f64], smooth: bool) -> Profile {
     let model = &p.model;
     let mut data = motus_model::Data::<f64>::new(model);
@@ -302,7 +302,22 @@ fn through_waypoints(p: &Problem, end: &[f64], smooth: bool) -> Profile {
                 q[j] = v;
             }
             let plain = q.clone();
-            let fixed: Vec<usize> = w.joints.iter().map(|&(j, _)| j).collect();
+            let rows = held_at(w.s);
+            // Only the joints that carry a held point move (for feet: the legs and the
+            // floating base), the rest of the body keeps its posture.
+            let mut carries = vec![false; model.dof()];
+            for &(what, _, _) in &rows {
+                if let Placed::Point(pt) = what {
+                    let mut k = Some(model.points[pt].link);
+                    while let Some(j) = k {
+                        carries[j] = true;
+                        k = model.joints[j].parent;
+                    }
+                }
+            }
+            let fixed: Vec<usize> = (0..model.dof())
+                .filter(|&j| !carries[j] || w.joints.iter().any(|&(k, _)| k == j))
+                .collect();
             // From a straight knee the steps cannot tell bending from hyperextending it
             // (the leg's length changes with the square of the angle): start with every
             // free joint at least a tenth of its range inside its limits.
@@ -313,8 +328,7 @@ fn through_waypoints(p: &Problem, end: &[f64], smooth: bool) -> Profile {
                     *v = v.clamp(joint.q_lower + margin, joint.q_upper - margin);
                 }
             }
-            let miss =
-                crate::task::settle::place_points(model, &mut q, &held_at(w.s), &fixed, true);
+            let miss = crate::task::settle::place_points(model, &mut q, &rows, &fixed, true);
             let within = crate::task::settle::check_limits(model, &q).is_ok();
             (
                 w.s,
