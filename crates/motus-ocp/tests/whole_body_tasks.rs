@@ -143,3 +143,55 @@ fn the_squat_reaches_its_depth_and_stands_up_again() {
         );
     }
 }
+
+/// The squat's start passes, half way, through a crouch found without solving the task:
+/// the pelvis at its depth, the feet where they stood, the centre of mass over the same
+/// point of the floor, the knees bent, every joint within its limits.
+#[test]
+fn the_squat_starts_from_a_crouch_with_the_feet_planted_and_the_body_balanced() {
+    use motus_model::dynamics::center_of_mass;
+    use motus_ocp::strategy::guess::default_profile;
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/squat.toml");
+    let t = load_task(&path, &Default::default()).unwrap();
+    let p = &t.problem;
+    let model = &p.model;
+    let (profile, _) =
+        default_profile(p, t.strategy.guess, &AutoSolver, &SolverOptions::default()).unwrap();
+    let (s, crouch) = &profile.via[0];
+    assert_eq!(*s, 0.5);
+    let pelvis = model.joint_index("pelvis_z").unwrap();
+    assert_eq!(crouch[pelvis], p.waypoints[0].joints[0].1);
+    let mut data = Data::<f64>::new(model);
+    let position = |data: &Data<f64>, i: usize| {
+        point_position(data, model.points[i].link, &model.points[i].position).0
+    };
+    let feet: Vec<usize> = p.contacts.iter().flat_map(|c| c.points.clone()).collect();
+    forward_kinematics(model, &mut data, &p.q0);
+    let start: Vec<[f64; 3]> = feet.iter().map(|&i| position(&data, i)).collect();
+    let com0 = center_of_mass(model, &data).0;
+    forward_kinematics(model, &mut data, crouch);
+    for (c, &i) in feet.iter().enumerate() {
+        let x = position(&data, i);
+        for a in 0..3 {
+            assert!(
+                (x[a] - start[c][a]).abs() < 1e-3,
+                "{} moved",
+                model.points[i].name
+            );
+        }
+    }
+    let com = center_of_mass(model, &data).0;
+    assert!((com[0] - com0[0]).abs() < 1e-3 && (com[1] - com0[1]).abs() < 1e-3);
+    for (j, joint) in model.joints.iter().enumerate() {
+        assert!(
+            crouch[j] >= joint.q_lower && crouch[j] <= joint.q_upper,
+            "{}",
+            joint.name
+        );
+    }
+    for knee in ["r_knee_flexion", "l_knee_flexion"] {
+        let k = crouch[model.joint_index(knee).unwrap()];
+        assert!(k > 0.5, "{knee} = {k}");
+    }
+}
