@@ -117,24 +117,7 @@ fn the_squat_reaches_its_depth_and_stands_up_again() {
             "joint {j} ends at {a}, started at {b}"
         );
     }
-    let mut data = Data::<f64>::new(model);
-    let position = |data: &Data<f64>, i: usize| {
-        point_position(data, model.points[i].link, &model.points[i].position).0
-    };
-    let feet: Vec<usize> = p.contacts.iter().flat_map(|c| c.points.clone()).collect();
-    forward_kinematics(model, &mut data, &p.q0);
-    let start: Vec<[f64; 3]> = feet.iter().map(|&i| position(&data, i)).collect();
-    forward_kinematics(model, &mut data, &tr.q[k]);
-    for (c, &i) in feet.iter().enumerate() {
-        let x = position(&data, i);
-        for a in 0..3 {
-            assert!(
-                (x[a] - start[c][a]).abs() < 1e-6,
-                "{} moved",
-                model.points[i].name
-            );
-        }
-    }
+    assert_feet_where_they_stood(p, &tr.q[k], 1e-6);
     let weight = model.total_mass() * 9.81;
     for f in &tr.forces {
         assert!(
@@ -162,25 +145,11 @@ fn the_squat_starts_from_a_crouch_with_the_feet_planted_and_the_body_balanced() 
     assert_eq!(*s, 0.5);
     let pelvis = model.joint_index("pelvis_z").unwrap();
     assert_eq!(crouch[pelvis], p.waypoints[0].joints[0].1);
+    assert_feet_where_they_stood(p, crouch, 1e-3);
     let mut data = Data::<f64>::new(model);
-    let position = |data: &Data<f64>, i: usize| {
-        point_position(data, model.points[i].link, &model.points[i].position).0
-    };
-    let feet: Vec<usize> = p.contacts.iter().flat_map(|c| c.points.clone()).collect();
     forward_kinematics(model, &mut data, &p.q0);
-    let start: Vec<[f64; 3]> = feet.iter().map(|&i| position(&data, i)).collect();
     let com0 = center_of_mass(model, &data).0;
     forward_kinematics(model, &mut data, crouch);
-    for (c, &i) in feet.iter().enumerate() {
-        let x = position(&data, i);
-        for a in 0..3 {
-            assert!(
-                (x[a] - start[c][a]).abs() < 1e-3,
-                "{} moved",
-                model.points[i].name
-            );
-        }
-    }
     let com = center_of_mass(model, &data).0;
     assert!((com[0] - com0[0]).abs() < 1e-3 && (com[1] - com0[1]).abs() < 1e-3);
     for (j, joint) in model.joints.iter().enumerate() {
@@ -193,5 +162,27 @@ fn the_squat_starts_from_a_crouch_with_the_feet_planted_and_the_body_balanced() 
     for knee in ["r_knee_flexion", "l_knee_flexion"] {
         let k = crouch[model.joint_index(knee).unwrap()];
         assert!(k > 0.5, "{knee} = {k}");
+    }
+}
+
+/// Every contact point is at posture `q` within `tolerance` (m) of where it is at q0.
+fn assert_feet_where_they_stood(p: &motus_ocp::Problem, q: &[f64], tolerance: f64) {
+    let model = &p.model;
+    let mut data = Data::<f64>::new(model);
+    let positions = |data: &mut Data<f64>, q: &[f64]| -> Vec<[f64; 3]> {
+        forward_kinematics(model, data, q);
+        (p.contacts.iter().flat_map(|c| c.points.clone()))
+            .map(|i| point_position(data, model.points[i].link, &model.points[i].position).0)
+            .collect()
+    };
+    let start = positions(&mut data, &p.q0);
+    let now = positions(&mut data, q);
+    for (k, (a, b)) in now.iter().zip(&start).enumerate() {
+        for axis in 0..3 {
+            assert!(
+                (a[axis] - b[axis]).abs() < tolerance,
+                "contact point {k} moved: {a:?} from {b:?}"
+            );
+        }
     }
 }
