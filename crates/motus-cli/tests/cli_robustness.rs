@@ -675,3 +675,52 @@ fn the_solver_flag_selects_the_nlp_solver_and_all_agree() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--solver"), "{}", stderr(&o));
 }
+
+/// `compare-motion` on a result made from the measured file itself: exit 0, the table
+/// on stdout, a CSV row per mapped coordinate with RMSE 0 and r 1 (or none for a
+/// constant curve), the SVG, into directories it creates.
+#[test]
+fn compare_motion_of_a_measurement_with_itself_writes_zero_rmse() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("new/compare.csv");
+    let svg = dir.path().join("new/compare.svg");
+    let o = run(&[
+        "compare-motion",
+        repo("tests/bad-inputs/compare-motion-result")
+            .to_str()
+            .unwrap(),
+        repo("tests/bad-inputs/compare-motion-measured.mot")
+            .to_str()
+            .unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.starts_with("| Joint | OpenSim coordinate | RMSE | r |"),
+        "{table}"
+    );
+    assert!(
+        table.contains("| r_knee_flexion | knee_angle_r | 0.00 deg | 1.000 |"),
+        "{table}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("joint,opensim,unit,rmse,r,samples"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 33);
+    for r in &rows {
+        let rmse: f64 = r[3].parse().unwrap();
+        assert!(rmse < 1e-9, "{r:?}");
+        assert!(
+            r[4].is_empty() || (r[4].parse::<f64>().unwrap() - 1.0).abs() < 1e-9,
+            "{r:?}"
+        );
+        assert_eq!(r[5], "11");
+    }
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+}
