@@ -24,9 +24,11 @@
 
 pub mod animate;
 pub mod compare_motion;
+pub mod ergonomics;
 pub mod export;
 pub mod files;
 mod kinematics;
+pub mod measures;
 pub mod plot;
 pub mod result;
 pub mod solved;

@@ -444,6 +444,9 @@ pub struct TaskSpec {
     /// Joint positions at interior times.
     #[serde(default)]
     pub waypoints: Vec<WaypointSpec>,
+    /// Lifting settings for the NIOSH lifting equation; omitted: not a lifting task.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lifting: Option<super::lifting::LiftingSpec>,
     pub objective: Vec<TermSpec>,
     #[serde(default)]
     pub constraints: ConstraintSpec,
