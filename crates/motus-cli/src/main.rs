@@ -296,6 +296,11 @@ fn solve_command(
         outcome.total_seconds(),
         outcome.solution.constraint_violation
     );
+    if let Some(a) = &outcome.accuracy {
+        for w in a.warnings() {
+            errln!("warning: {w}");
+        }
+    }
     write_result_dir(output, &result).map_err(anyhow::Error::from)?;
     errln!("wrote {}", output.join("result.json").display());
     if status.is_success() {

@@ -498,6 +498,27 @@ pub enum CollisionCheck {
     },
 }
 
+impl CollisionCheck {
+    /// The smooth signed distance of the check's two shapes, with the forward
+    /// kinematics of the posture in `data`.
+    pub fn distance<S: Real>(&self, model: &Model, data: &Data<S>) -> S {
+        let shape = |link: usize, k: usize| link_shape(data, link, &model.links[link].shapes[k]);
+        match self {
+            CollisionCheck::LinkObstacle {
+                link,
+                shape: k,
+                obstacle,
+            } => shape_distance(&shape(*link, *k), &obstacle.world()),
+            CollisionCheck::SelfPair {
+                link_a,
+                shape_a,
+                link_b,
+                shape_b,
+            } => shape_distance(&shape(*link_a, *shape_a), &shape(*link_b, *shape_b)),
+        }
+    }
+}
+
 /// Every check of a model among obstacles: for each obstacle, every shape of every link
 /// (links in order), then for each pair of `model.self_collision`, every combination of
 /// the two links' shapes.

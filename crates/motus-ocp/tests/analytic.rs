@@ -216,3 +216,110 @@ term = "joint_displacement"
         }
     }
 }
+
+/// The slider moved a distance of 1 in T = 1 s from rest to rest with the least
+/// integral of F^2 (no force limit): F = 6 (1 - 2 t), q = 3 t^2 - 2 t^3, J* = 12.
+fn slider_effort_task(discretization: &str, intervals: usize) -> Task {
+    let task = format!(
+        r#"
+model = "slider.toml"
+[time]
+duration = 1.0
+[initial]
+q = [0.0]
+[final]
+q = [1.0]
+qd = [0.0]
+[[objective]]
+term = "effort"
+[constraints]
+torque_limits = false
+[method]
+formulation = "di"
+discretization = "{discretization}"
+intervals = {intervals}
+"#
+    );
+    common::problem_with_model_file("slider.toml", SLIDER_MODEL, &task)
+}
+
+#[test]
+fn the_fine_trajectory_objective_is_the_continuous_optimum() {
+    for (d, n, tol) in [
+        // Cubic curves hold the exact optimum, so the NLP's and the fine objective are 12.
+        ("hermite", 4, 1e-6),
+        ("bspline", 4, 1e-6),
+        ("chebyshev", 4, 1e-6),
+        // Central differences: the node values, and between them the C1 cubic through
+        // them, are second-order accurate.
+        ("cd", 20, 2e-2),
+    ] {
+        let (o, _) = solve_problem(
+            &slider_effort_task(d, n),
+            &AutoSolver,
+            &SolverOptions::default(),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(
+            o.solution.status.is_success(),
+            "{d}: {:?}",
+            o.solution.status
+        );
+        let a = o.accuracy.expect("collocation has an accuracy report");
+        assert!(
+            (a.objective_nlp - o.solution.objective).abs() <= 1e-9 * o.solution.objective,
+            "{d}: the report's NLP objective {} is the solve's {}",
+            a.objective_nlp,
+            o.solution.objective
+        );
+        assert!(
+            (a.objective_fine - 12.0).abs() <= tol * 12.0,
+            "{d}: fine objective {} against J* = 12",
+            a.objective_fine
+        );
+        let rel =
+            (a.objective_fine - a.objective_nlp).abs() / a.objective_fine.max(a.objective_nlp);
+        assert!((a.objective_relative_error - rel).abs() < 1e-15, "{d}");
+        assert_eq!(
+            a.between_points
+                .iter()
+                .find(|e| e.family == "joint_limits")
+                .map(|e| e.worst),
+            Some(0.0)
+        );
+    }
+}
+
+#[test]
+fn a_bang_bang_force_between_the_nodes_is_reported() {
+    // At the nodes of DI-CD the force holds |F| <= 1; the C1 cubic through them needs
+    // more around the switch, where the nodes' second differences jump.
+    let (o, _) = solve_problem(
+        &slider_task("di", "cd"),
+        &AutoSolver,
+        &SolverOptions::default(),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(o.solution.status.is_success());
+    let a = o.accuracy.unwrap();
+    let torque = a
+        .between_points
+        .iter()
+        .find(|e| e.family == "torque_limits")
+        .unwrap();
+    assert!(torque.worst > 1e-2, "{torque:?}");
+    assert_eq!(torque.at, "x");
+    let switch = torque.time / o.final_time;
+    assert!((switch - 0.5).abs() < 0.1, "worst at s = {switch}");
+    assert!(
+        a.warnings().iter().any(|w| w.contains("torque limits")),
+        "{:?}",
+        a.warnings()
+    );
+    // Minimum time: the objective is T itself, exact on any mesh.
+    assert_eq!(a.objective_relative_error, 0.0);
+}

@@ -6,8 +6,8 @@ use motus_model::Model;
 use motus_ocp::blocks::ad::{LocalFunction, Scratch};
 use motus_ocp::blocks::collision::CollisionBlock;
 use motus_ocp::geometry::CollisionCheck;
-use motus_ocp::task::{load_task, Task};
-use motus_ocp::{solve_task, Outcome};
+use motus_ocp::task::{load_task, MethodOverrides, Task};
+use motus_ocp::{solve_task, DiscretizationKind, Outcome};
 use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -181,4 +181,32 @@ fn lift_and_place_carries_the_box_to_the_shelf() {
         motus_model::dynamics::inverse_dynamics(&p.model, &mut data, q0, &zeros, &zeros, &p.loads);
     let shoulder = p.model.joint_index("r_shoulder_flexion").unwrap();
     assert!(held[shoulder].abs() > free[shoulder].abs() + 5.0);
+}
+
+/// The reach without self-collision at N = 20 (issue 19's case): central differences'
+/// optimum zigzags from node to node, which only the fine trajectory shows; the
+/// B-spline's holds between its points.
+#[test]
+fn the_accuracy_report_finds_the_odd_even_mode_of_central_differences() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/upper-body");
+    let text = std::fs::read_to_string(dir.join("reach.toml"))
+        .unwrap()
+        .replace(
+            "[method]",
+            "[constraints]\nself_collision = false\n\n[method]",
+        );
+    let fine_error = |d: DiscretizationKind| {
+        let overrides = MethodOverrides {
+            discretization: Some(d),
+            intervals: Some(20),
+            ..Default::default()
+        };
+        let t = Task::from_toml(&text, "reach.toml", &dir, &overrides).unwrap();
+        let o = solve(&t);
+        o.accuracy.unwrap().objective_relative_error
+    };
+    let cd = fine_error(DiscretizationKind::CentralDifference);
+    assert!(cd > 0.5, "central differences: {cd}");
+    let bspline = fine_error(DiscretizationKind::BSpline);
+    assert!(bspline < 0.05, "B-spline: {bspline}");
 }

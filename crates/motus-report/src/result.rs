@@ -85,6 +85,11 @@ pub struct ResultFile {
     /// [`crate::ergonomics`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ergonomics: Option<crate::ergonomics::Ergonomics>,
+    /// How well the evaluation points represent the motion: the objective and the
+    /// path conditions on the fine trajectory between them (absent for state variable
+    /// elimination; see docs/task-format.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<motus_ocp::transcription::accuracy::Accuracy>,
 }
 
 fn yes() -> bool {

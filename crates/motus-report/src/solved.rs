@@ -104,6 +104,7 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
             forces: o.trajectory.forces.clone(),
         },
         ergonomics: None,
+        accuracy: o.accuracy.clone(),
     };
     // Cannot fail: the trajectory is the model's and the lifting table was checked
     // with the task (`ergonomics::check_lifting`).

@@ -8,8 +8,8 @@ use super::ad::{jacobian, weighted_hessian, LocalFunction, Scratch, D1, D2};
 use super::kinematic::{add_packed, packed, KinematicScratch, KinematicWork, MAX_POINTS};
 use super::{Block, Derivatives, InputMap, Workspace};
 use crate::geometry::{
-    link_shape, point_segment_closest, segment_segment_closest, shape_distance, smooth_length,
-    CollisionCheck, WorldShape, ZERO_LENGTH_SQ,
+    point_segment_closest, segment_segment_closest, shape_distance, smooth_length, CollisionCheck,
+    WorldShape, ZERO_LENGTH_SQ,
 };
 use motus_model::derivatives::point_weighted_hessian_add;
 use motus_model::dynamics::{forward_kinematics, point_jacobian, point_position};
@@ -37,22 +37,8 @@ impl LocalFunction for CollisionBlock {
     fn eval<S: Real>(&self, q: &[S], out: &mut [S], sc: &mut Scratch<S>) {
         let model = &*self.model;
         forward_kinematics(model, &mut sc.data, q);
-        let shape =
-            |link: usize, k: usize| link_shape(&sc.data, link, &model.links[link].shapes[k]);
         for (o, check) in out.iter_mut().zip(&self.checks) {
-            *o = match check {
-                CollisionCheck::LinkObstacle {
-                    link,
-                    shape: k,
-                    obstacle,
-                } => shape_distance(&shape(*link, *k), &obstacle.world()),
-                CollisionCheck::SelfPair {
-                    link_a,
-                    shape_a,
-                    link_b,
-                    shape_b,
-                } => shape_distance(&shape(*link_a, *shape_a), &shape(*link_b, *shape_b)),
-            };
+            *o = check.distance(model, &sc.data);
         }
     }
 }

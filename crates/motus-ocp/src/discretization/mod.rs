@@ -82,6 +82,20 @@ impl LinearForm {
             _ => None,
         }
     }
+    /// sum_k c_k f_k, with zero coefficients dropped.
+    pub fn combine(parts: &[(&LinearForm, f64)]) -> LinearForm {
+        let mut terms: Vec<(usize, f64)> = Vec::new();
+        for &(f, c) in parts {
+            for &(i, v) in &f.terms {
+                match terms.iter_mut().find(|t| t.0 == i) {
+                    Some(t) => t.1 += c * v,
+                    None => terms.push((i, c * v)),
+                }
+            }
+        }
+        terms.retain(|t| t.1 != 0.0);
+        LinearForm { terms }
+    }
     fn sub(&self, o: &LinearForm) -> LinearForm {
         let mut terms = self.terms.clone();
         for &(i, c) in &o.terms {
@@ -234,24 +248,50 @@ impl Discretization {
         }
     }
 
-    /// Central differences only: q(s) and q'(s) on a C1 curve, the cubic Hermite of
-    /// the node values and central slopes, for warm-starting a finer mesh (the linear
-    /// interpolation of [`Self::sample`] has kinks that a finer mesh's second
-    /// differences would turn into spikes in q''; the other discretizations' samples
-    /// are C1 already).
-    pub fn central_difference_c1(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64]) {
-        debug_assert_eq!(self.kind, DiscretizationKind::CentralDifference);
-        let h = 1.0 / self.intervals as f64;
-        let s = s.clamp(0.0, 1.0);
-        let i = ((s / h).floor() as usize).min(self.intervals - 1);
-        let u = (s - i as f64 * h) / h;
-        let [c, dc] = hermite_basis(u);
-        let (a, b) = (&self.points[i], &self.points[i + 1]);
+    /// q, q', q'' (per joint) at s on the discretization's smooth curve: for central
+    /// differences the C1 cubic Hermite of the node values and central slopes (the
+    /// linear interpolation of [`Self::sample`] has kinks that a finer mesh's second
+    /// differences would turn into spikes, and it hides what the motion does between
+    /// the nodes); the other discretizations' curves are smooth already.
+    pub fn smooth_sample(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64], ddq: &mut [f64]) {
+        let p = match self.kind {
+            DiscretizationKind::CentralDifference => self.central_cubic_forms(s),
+            _ => return self.sample(x, s, q, dq, ddq),
+        };
         for j in 0..self.dof {
-            let (qa, qb) = (a.q[j].eval(x), b.q[j].eval(x));
-            let (va, vb) = (a.dq[j].eval(x), b.dq[j].eval(x));
-            q[j] = c[0] * qa + c[1] * h * va + c[2] * qb + c[3] * h * vb;
-            dq[j] = (dc[0] * qa + dc[2] * qb) / h + dc[1] * va + dc[3] * vb;
+            q[j] = p.q[j].eval(x);
+            dq[j] = p.dq[j].eval(x);
+            ddq[j] = p.ddq[j].eval(x);
+        }
+    }
+
+    /// The forms at s on the C1 cubic Hermite through the node values with central
+    /// slopes (central differences).
+    fn central_cubic_forms(&self, s: f64) -> PointForms {
+        let nint = self.intervals;
+        let h = 1.0 / nint as f64;
+        let s = s.clamp(0.0, 1.0);
+        let i = ((s / h).floor() as usize).min(nint - 1);
+        let u = (s - i as f64 * h) / h;
+        let (a, b) = (
+            central_node_forms(self.dof, nint, i),
+            central_node_forms(self.dof, nint, i + 1),
+        );
+        let [c, dc] = hermite_basis(u);
+        let ddc = hermite_basis_second(u);
+        let mix = |w: [f64; 4], scale: f64, j: usize| {
+            LinearForm::combine(&[
+                (&a.q[j], w[0] * scale),
+                (&a.dq[j], w[1] * h * scale),
+                (&b.q[j], w[2] * scale),
+                (&b.dq[j], w[3] * h * scale),
+            ])
+        };
+        PointForms {
+            s,
+            q: (0..self.dof).map(|j| mix(c, 1.0, j)).collect(),
+            dq: (0..self.dof).map(|j| mix(dc, 1.0 / h, j)).collect(),
+            ddq: (0..self.dof).map(|j| mix(ddc, 1.0 / (h * h), j)).collect(),
         }
     }
 
@@ -319,31 +359,33 @@ fn form(terms: Vec<(usize, f64)>) -> LinearForm {
     }
 }
 
+/// The paper's central-difference forms at node i (0..=N): node i is state node i + 1,
+/// the ghosts are state nodes 0 and N + 2.
+fn central_node_forms(n: usize, nint: usize, i: usize) -> PointForms {
+    let h = 1.0 / nint as f64;
+    let var = |m: usize, j: usize| m * n + j;
+    let m = i + 1;
+    PointForms {
+        s: i as f64 * h,
+        q: (0..n).map(|j| form(vec![(var(m, j), 1.0)])).collect(),
+        dq: (0..n)
+            .map(|j| form(vec![(var(m + 1, j), 0.5 / h), (var(m - 1, j), -0.5 / h)]))
+            .collect(),
+        ddq: (0..n)
+            .map(|j| {
+                form(vec![
+                    (var(m + 1, j), 1.0 / (h * h)),
+                    (var(m, j), -2.0 / (h * h)),
+                    (var(m - 1, j), 1.0 / (h * h)),
+                ])
+            })
+            .collect(),
+    }
+}
+
 fn central_difference(n: usize, nint: usize) -> Discretization {
     let h = 1.0 / nint as f64;
-    // Node i (0..=N) is state node i + 1; ghosts are state nodes 0 and N + 2.
-    let var = |m: usize, j: usize| m * n + j;
-    let points: Vec<PointForms> = (0..=nint)
-        .map(|i| {
-            let m = i + 1;
-            PointForms {
-                s: i as f64 * h,
-                q: (0..n).map(|j| form(vec![(var(m, j), 1.0)])).collect(),
-                dq: (0..n)
-                    .map(|j| form(vec![(var(m + 1, j), 0.5 / h), (var(m - 1, j), -0.5 / h)]))
-                    .collect(),
-                ddq: (0..n)
-                    .map(|j| {
-                        form(vec![
-                            (var(m + 1, j), 1.0 / (h * h)),
-                            (var(m, j), -2.0 / (h * h)),
-                            (var(m - 1, j), 1.0 / (h * h)),
-                        ])
-                    })
-                    .collect(),
-            }
-        })
-        .collect();
+    let points: Vec<PointForms> = (0..=nint).map(|i| central_node_forms(n, nint, i)).collect();
     let weights = (0..=nint)
         .map(|i| if i == 0 || i == nint { 0.5 * h } else { h })
         .collect();
@@ -383,18 +425,23 @@ pub fn hermite_basis(u: f64) -> [[f64; 4]; 2] {
     ]
 }
 
+/// The second derivatives of [`hermite_basis`] in u.
+pub fn hermite_basis_second(u: f64) -> [f64; 4] {
+    [
+        12.0 * u - 6.0,
+        6.0 * u - 4.0,
+        -12.0 * u + 6.0,
+        6.0 * u - 2.0,
+    ]
+}
+
 /// Cubic Hermite forms on interval i at local parameter u.
 fn hermite_forms(n: usize, nint: usize, i: usize, u: f64, s: f64) -> PointForms {
     let h = 1.0 / nint as f64;
     let qv = |m: usize, j: usize| 2 * m * n + j;
     let vv = |m: usize, j: usize| (2 * m + 1) * n + j;
     let [b, db] = hermite_basis(u);
-    let ddb = [
-        12.0 * u - 6.0,
-        6.0 * u - 4.0,
-        -12.0 * u + 6.0,
-        6.0 * u - 2.0,
-    ];
+    let ddb = hermite_basis_second(u);
     // `vscale` = h * `scale`, given separately so that the velocity coefficient of dq at
     // a node is exactly 1 (then an end-velocity condition is recognized as a bound).
     let make = |c: [f64; 4], scale: f64, vscale: f64, j: usize| {

@@ -292,15 +292,10 @@ fn handover(nlp: &Transcription, x: &[f64], mut samples: Samples) -> Samples {
     };
     let xs = &x[nlp.layout.state_offset..nlp.layout.state_offset + nlp.layout.state_count];
     let t_final = nlp.final_time(x);
-    let central = d.kind == DiscretizationKind::CentralDifference;
     let (mut dq, mut ddq) = (vec![0.0; d.dof], vec![0.0; d.dof]);
     for ((t, q), qd) in samples.time.iter().zip(&mut samples.q).zip(&mut samples.qd) {
         let s = t / t_final;
-        if central {
-            d.central_difference_c1(xs, s, q, &mut dq);
-        } else {
-            d.sample(xs, s, q, &mut dq, &mut ddq);
-        }
+        d.smooth_sample(xs, s, q, &mut dq, &mut ddq);
         for (v, d) in qd.iter_mut().zip(&dq) {
             *v = d / t_final;
         }

@@ -53,6 +53,7 @@ pub fn solve_with_settings(
 
 use crate::task::{Method, Problem, Task};
 use crate::trajectory::{Samples, Start};
+use crate::transcription::accuracy::Accuracy;
 use crate::transcription::{Transcription, TranscriptionError};
 use guess::{default_profile, GuessError};
 use motus_solve::{Backend, IterationInfo, Nlp, NlpSolver, Solution, SolveStatus, SolverOptions};
@@ -76,6 +77,8 @@ pub struct Outcome {
     /// Why the default guess of the first solve is not the IK one `guess = "auto"`
     /// asked for, if so.
     pub guess_fallback: Option<GuessError>,
+    /// The solution on its fine trajectory (None for state variable elimination).
+    pub accuracy: Option<Accuracy>,
 }
 
 /// One stage of a continuation.
@@ -199,6 +202,7 @@ pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
     let samples_count = (10 * nlp.method.intervals() + 1).clamp(101, 2001);
     let trajectory = nlp.trajectory(&x, samples_count);
     let objective_terms = nlp.objective_terms(&x);
+    let accuracy = nlp.accuracy(&x);
     Outcome {
         solution,
         final_time,
@@ -210,5 +214,6 @@ pub fn outcome_of(nlp: &mut Transcription, solution: Solution) -> Outcome {
         exact_hessian: nlp.has_exact_hessian(),
         stages: Vec::new(),
         guess_fallback: None,
+        accuracy,
     }
 }

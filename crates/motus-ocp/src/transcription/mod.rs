@@ -16,6 +16,7 @@
 //! blocks ([`Transcription::sweep`]): gather each block's variables, let the block
 //! evaluate itself ([`crate::blocks::Block`]), scatter its outputs.
 
+pub mod accuracy;
 mod build;
 mod contacts;
 pub use build::ContactForces;

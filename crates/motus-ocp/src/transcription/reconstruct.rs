@@ -33,16 +33,7 @@ impl Transcription {
                 // Torque variables of direct collocation, at the evaluation points (sorted in s).
                 let tau_vars = self.tau_variables(x);
                 let point_s: Vec<f64> = d.points.iter().map(|p| p.s).collect();
-                // Contact forces at the evaluation points (zero where not in contact).
-                let cf = &self.contact_forces;
-                let width = 3 * cf.points.len();
-                let mut at_points = vec![0.0; width * d.points.len()];
-                for (k, active) in cf.at.iter().enumerate() {
-                    for &(cp, v) in active {
-                        at_points[k * width + 3 * cp..k * width + 3 * cp + 3]
-                            .copy_from_slice(&x[v..v + 3]);
-                    }
-                }
+                let (at_points, width) = self.forces_at_points(x);
                 for k in 0..count {
                     let s = s_of(k);
                     d.sample(xs, s, &mut q, &mut dq, &mut ddq);
@@ -52,18 +43,7 @@ impl Transcription {
                     let tau = if self.formulation == Formulation::DirectCollocation {
                         interpolate_points(&point_s, tau_vars, n, s)
                     } else {
-                        let mut loads = p.loads.clone();
-                        for (cp, &(_, point)) in cf.points.iter().enumerate() {
-                            let pt = &p.model.points[point];
-                            let f = &forces[3 * cp..3 * cp + 3];
-                            if f.iter().any(|v| *v != 0.0) {
-                                loads.push(ExternalForce {
-                                    link: pt.link,
-                                    point: pt.position,
-                                    force: [f[0], f[1], f[2]],
-                                });
-                            }
-                        }
+                        let loads = self.loads_with_contacts(&forces);
                         inverse_dynamics(&p.model, &mut data, &q, &qd, &qdd, &loads).to_vec()
                     };
                     if width > 0 {
@@ -126,8 +106,42 @@ impl Transcription {
     }
 }
 
+impl Transcription {
+    /// The contact forces at the evaluation points, point-major (x, y, z of every
+    /// contact point, zero where it is not in touch), and their count per point.
+    pub(super) fn forces_at_points(&self, x: &[f64]) -> (Vec<f64>, usize) {
+        let cf = &self.contact_forces;
+        let width = 3 * cf.points.len();
+        let mut at_points = vec![0.0; width * cf.at.len()];
+        for (k, active) in cf.at.iter().enumerate() {
+            for &(cp, v) in active {
+                at_points[k * width + 3 * cp..k * width + 3 * cp + 3].copy_from_slice(&x[v..v + 3]);
+            }
+        }
+        (at_points, width)
+    }
+
+    /// The task's loads and the contact forces (x, y, z per contact point) as external forces.
+    pub(super) fn loads_with_contacts(&self, forces: &[f64]) -> Vec<ExternalForce> {
+        let p = &*self.problem;
+        let mut loads = p.loads.clone();
+        for (cp, &(_, point)) in self.contact_forces.points.iter().enumerate() {
+            let pt = &p.model.points[point];
+            let f = &forces[3 * cp..3 * cp + 3];
+            if f.iter().any(|v| *v != 0.0) {
+                loads.push(ExternalForce {
+                    link: pt.link,
+                    point: pt.position,
+                    force: [f[0], f[1], f[2]],
+                });
+            }
+        }
+        loads
+    }
+}
+
 /// Linear interpolation in s of per-point vectors stored point-major in `values`.
-fn interpolate_points(ps: &[f64], values: &[f64], n: usize, s: f64) -> Vec<f64> {
+pub(super) fn interpolate_points(ps: &[f64], values: &[f64], n: usize, s: f64) -> Vec<f64> {
     let m = ps.len();
     if m == 0 {
         return vec![0.0; n];

@@ -224,6 +224,7 @@ pub fn result_for(spec: &ModelSpec, traj: Trajectory, task: &str) -> ResultFile 
         model: spec.clone(),
         trajectory: traj,
         ergonomics: None,
+        accuracy: None,
     }
 }
 
