@@ -122,6 +122,7 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
             ..Default::default()
         },
         ergonomics: None,
+        accuracy: o.accuracy.clone(),
     };
     // The trajectory is the model's own, so the balance quantities always compute; a
     // failed solve's non-finite samples give non-finite values, as its motion has.

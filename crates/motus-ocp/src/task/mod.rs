@@ -13,12 +13,12 @@
 pub mod lifting;
 pub mod method;
 pub mod problem;
-mod settle;
+pub(crate) mod settle;
 pub mod spec;
 
 pub use lifting::{check_lifting, Coupling, LiftDuration, LiftingSpec};
 pub use method::{check_continuation, Collocation, Method, Scheme, Strategy, MAX_INTERVALS};
-pub use problem::{FinalTime, Problem, ResolvedPointBound, Term};
+pub use problem::{FinalTime, Problem, ResolvedPointBound, Term, Waypoint};
 pub use spec::*;
 
 use motus_model::ModelError;
