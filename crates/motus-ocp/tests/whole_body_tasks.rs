@@ -1,12 +1,15 @@
 //! The shipped whole-body task solves from its file with default settings: the target is
-//! reached, the feet stay flat where they stood, the ground only pushes, and the whole
-//! body obeys Newton and Euler at the evaluation points (tests/common/balance.rs).
+//! reached (the squat: its depth), the feet stay flat where they stood, the ground only
+//! pushes, and the whole body obeys Newton and Euler at the evaluation points
+//! (tests/common/balance.rs).
 
 mod common;
 
 use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::Data;
+use motus_ocp::solve_task;
 use motus_ocp::task::load_task;
+use motus_solve::{AutoSolver, SolverOptions};
 use std::path::PathBuf;
 
 #[test]
