@@ -323,3 +323,14 @@ fn a_bang_bang_force_between_the_nodes_is_reported() {
     // Minimum time: the objective is T itself, exact on any mesh.
     assert_eq!(a.objective_relative_error, 0.0);
 }
+
+#[test]
+fn a_point_that_is_not_a_number_has_no_accuracy_report() {
+    // JSON writes NaN as null and cannot read it back into a number, so a failed
+    // solve's result file must not carry such figures.
+    let (mut nlp, _) = transcribe(&slider_effort_task("cd", 10)).unwrap();
+    let x0 = nlp.initial_guess().to_vec();
+    assert!(nlp.accuracy(&x0).is_some_and(|a| a.is_finite()));
+    let nan = vec![f64::NAN; x0.len()];
+    assert!(nlp.accuracy(&nan).is_none());
+}

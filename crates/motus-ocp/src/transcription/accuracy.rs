@@ -66,6 +66,20 @@ pub struct Excess {
 }
 
 impl Accuracy {
+    /// Whether every figure is a number (a failed solve's point may not give any; JSON
+    /// would write them as null and could not read them back).
+    pub fn is_finite(&self) -> bool {
+        [
+            self.objective_nlp,
+            self.objective_fine,
+            self.objective_relative_error,
+        ]
+        .iter()
+        .chain(self.terms.iter().flat_map(|t| [&t.nlp, &t.fine]))
+        .chain(self.between_points.iter().flat_map(|e| [&e.worst, &e.time]))
+        .all(|v| v.is_finite())
+    }
+
     /// Warnings worth printing: the objective's relative error above
     /// [`OBJECTIVE_TOLERANCE`], and every family above its tolerance.
     pub fn warnings(&self) -> Vec<String> {
@@ -140,7 +154,8 @@ impl Worst {
 
 impl Transcription {
     /// The accuracy of solution `x` on its fine trajectory; None for state variable
-    /// elimination, whose motion is its integrator's and has no points in between.
+    /// elimination, whose motion is its integrator's and has no points in between, and
+    /// where a figure is not a number.
     pub fn accuracy(&mut self, x: &[f64]) -> Option<Accuracy> {
         self.discretization.as_ref()?;
         let terms_nlp = self.objective_terms(x);
@@ -310,13 +325,14 @@ impl Transcription {
         if !cf.points.is_empty() {
             between_points.push(drift.excess());
         }
-        Some(Accuracy {
+        let accuracy = Accuracy {
             samples: fine + 1,
             objective_nlp,
             objective_fine,
             objective_relative_error,
             terms,
             between_points,
-        })
+        };
+        accuracy.is_finite().then_some(accuracy)
     }
 }
