@@ -5,11 +5,11 @@
 #   kubectl apply -f docs/k8s-batch-job.yaml
 #   kubectl wait --for=condition=complete job/motus-batch --timeout=2h
 #   kubectl run motus-merge --rm -i --restart=Never --image=IMAGE --overrides=... \
-#       -- motus batch merge /work/sweep.toml -o /work/out
+#       -- motus batch merge /batch/sweep.toml -o /batch/out
 #
 # A pod that fails is retried (backoffLimitPerIndex) and skips the cases its index
 # already finished. IMAGE is any image with the motus binary (cargo install --path
-# crates/motus-cli) and the sweep's task files under /work.
+# crates/motus-cli) and the sweep's task files under /batch.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -25,7 +25,7 @@ spec:
       containers:
         - name: motus
           image: IMAGE
-          command: ["motus", "batch", "/work/sweep.toml", "--output", "/work/out", "--quiet"]
+          command: ["motus", "batch", "/batch/sweep.toml", "--output", "/batch/out", "--quiet"]
           env:
             - name: JOB_COMPLETIONS
               value: "8"
@@ -37,7 +37,7 @@ spec:
               memory: 2Gi
           volumeMounts:
             - name: work
-              mountPath: /work
+              mountPath: /batch
             - name: ansur2
               mountPath: /data/ansur2
               readOnly: true
