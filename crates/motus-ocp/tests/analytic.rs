@@ -254,14 +254,7 @@ fn the_fine_trajectory_objective_is_the_continuous_optimum() {
         // them, are second-order accurate.
         ("cd", 20, 2e-2),
     ] {
-        let (o, _) = solve_problem(
-            &slider_effort_task(d, n),
-            &AutoSolver,
-            &SolverOptions::default(),
-            None,
-            &mut |_| {},
-        )
-        .unwrap();
+        let o = common::solve(&slider_effort_task(d, n));
         assert!(
             o.solution.status.is_success(),
             "{d}: {:?}",
@@ -296,14 +289,7 @@ fn the_fine_trajectory_objective_is_the_continuous_optimum() {
 fn a_bang_bang_force_between_the_nodes_is_reported() {
     // At the nodes of DI-CD the force holds |F| <= 1; the C1 cubic through them needs
     // more around the switch, where the nodes' second differences jump.
-    let (o, _) = solve_problem(
-        &slider_task("di", "cd"),
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
+    let o = common::solve(&slider_task("di", "cd"));
     assert!(o.solution.status.is_success());
     let a = o.accuracy.unwrap();
     let torque = a

@@ -24,10 +24,16 @@ fn arm(extra: &str, discretization: DiscretizationKind) -> Task {
     Task::from_toml(&text, "arm.toml", Path::new("."), &overrides).unwrap()
 }
 
-/// The elbow at t = 0.5 s of the solution (cubic Hermite between the samples around it).
-fn elbow_at_half(t: &Task) -> f64 {
+/// The task solved with default settings, which must succeed.
+fn solved(t: &Task) -> motus_ocp::Outcome {
     let (o, _) = solve_task(t, &AutoSolver, &SolverOptions::default(), None, &mut |_| {}).unwrap();
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    o
+}
+
+/// The elbow at t = 0.5 s of the solution (cubic Hermite between the samples around it).
+fn elbow_at_half(t: &Task) -> f64 {
+    let o = solved(t);
     let tr = &o.trajectory;
     let k = tr.time.partition_point(|&s| s < 0.5).max(1);
     let (a, b) = (k - 1, k);
@@ -83,15 +89,7 @@ fn return_to_initial_ends_in_the_start_posture_and_the_guess_passes_the_waypoint
     );
     profile.eval(1.0, &mut q, &mut dq);
     assert_eq!(q, vec![0.0, -2.0]);
-    let (o, _) = solve_task(
-        &t,
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
-    assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
+    let o = solved(&t);
     let last = o.trajectory.q.last().unwrap();
     assert!(
         (last[0]).abs() < 1e-9 && (last[1] + 2.0).abs() < 1e-9,

@@ -7,16 +7,11 @@ mod common;
 
 use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::Data;
-use motus_ocp::solve_task;
-use motus_ocp::task::load_task;
 use motus_solve::{AutoSolver, SolverOptions};
-use std::path::PathBuf;
 
 #[test]
 fn reach_high_reaches_the_shelf_standing_on_both_feet() {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/reach-high.toml");
-    let t = load_task(&path, &Default::default()).unwrap();
+    let t = common::task("whole-body/reach-high.toml", &Default::default());
     let (o, r) = common::balance::solve_and_check(&t);
     let p = &t.problem;
     let model = &p.model;
@@ -51,13 +46,7 @@ fn reach_high_reaches_the_shelf_standing_on_both_feet() {
         }
     }
     r.assert_laws("reach-high");
-    let weight = model.total_mass() * 9.81;
-    for f in &tr.forces {
-        assert!(
-            f.chunks(3).all(|p| p[2] >= -1e-6 * weight),
-            "the ground pulls: {f:?}"
-        );
-    }
+    assert_the_ground_only_pushes(model, &tr.forces);
 }
 
 /// The squat from its file (Chebyshev on 10 intervals; coarser meshes end locally
@@ -65,17 +54,8 @@ fn reach_high_reaches_the_shelf_standing_on_both_feet() {
 /// started, the feet stay planted and the ground only pushes.
 #[test]
 fn the_squat_reaches_its_depth_and_stands_up_again() {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/squat.toml");
-    let t = load_task(&path, &Default::default()).unwrap();
-    let (o, _) = solve_task(
-        &t,
-        &AutoSolver,
-        &SolverOptions::default(),
-        None,
-        &mut |_| {},
-    )
-    .unwrap();
+    let t = common::task("whole-body/squat.toml", &Default::default());
+    let o = common::solve(&t);
     assert!(o.solution.status.is_success(), "{:?}", o.solution.status);
     let p = &t.problem;
     let model = &p.model;
@@ -115,13 +95,7 @@ fn the_squat_reaches_its_depth_and_stands_up_again() {
         );
     }
     assert_feet_where_they_stood(p, &tr.q[k], 1e-6);
-    let weight = model.total_mass() * 9.81;
-    for f in &tr.forces {
-        assert!(
-            f.chunks(3).all(|p| p[2] >= -1e-6 * weight),
-            "the ground pulls: {f:?}"
-        );
-    }
+    assert_the_ground_only_pushes(model, &tr.forces);
 }
 
 /// The squat's start passes, half way, through a crouch found without solving the task:
@@ -131,9 +105,7 @@ fn the_squat_reaches_its_depth_and_stands_up_again() {
 fn the_squat_starts_from_a_crouch_with_the_feet_planted_and_the_body_balanced() {
     use motus_model::dynamics::center_of_mass;
     use motus_ocp::strategy::guess::default_profile;
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/whole-body/squat.toml");
-    let t = load_task(&path, &Default::default()).unwrap();
+    let t = common::task("whole-body/squat.toml", &Default::default());
     let p = &t.problem;
     let model = &p.model;
     let (profile, _) =
@@ -181,5 +153,16 @@ fn assert_feet_where_they_stood(p: &motus_ocp::Problem, q: &[f64], tolerance: f6
                 "contact point {k} moved: {a:?} from {b:?}"
             );
         }
+    }
+}
+
+/// Every contact force's vertical component is non-negative (to 1e-6 of body weight).
+fn assert_the_ground_only_pushes(model: &motus_model::Model, forces: &[Vec<f64>]) {
+    let weight = model.total_mass() * 9.81;
+    for f in forces {
+        assert!(
+            f.chunks(3).all(|p| p[2] >= -1e-6 * weight),
+            "the ground pulls: {f:?}"
+        );
     }
 }

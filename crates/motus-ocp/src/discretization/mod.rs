@@ -82,20 +82,6 @@ impl LinearForm {
             _ => None,
         }
     }
-    /// sum_k c_k f_k, with zero coefficients dropped.
-    pub fn combine(parts: &[(&LinearForm, f64)]) -> LinearForm {
-        let mut terms: Vec<(usize, f64)> = Vec::new();
-        for &(f, c) in parts {
-            for &(i, v) in &f.terms {
-                match terms.iter_mut().find(|t| t.0 == i) {
-                    Some(t) => t.1 += c * v,
-                    None => terms.push((i, c * v)),
-                }
-            }
-        }
-        terms.retain(|t| t.1 != 0.0);
-        LinearForm { terms }
-    }
     fn sub(&self, o: &LinearForm) -> LinearForm {
         let mut terms = self.terms.clone();
         for &(i, c) in &o.terms {
@@ -254,44 +240,23 @@ impl Discretization {
     /// differences would turn into spikes, and it hides what the motion does between
     /// the nodes); the other discretizations' curves are smooth already.
     pub fn smooth_sample(&self, x: &[f64], s: f64, q: &mut [f64], dq: &mut [f64], ddq: &mut [f64]) {
-        let p = match self.kind {
-            DiscretizationKind::CentralDifference => self.central_cubic_forms(s),
-            _ => return self.sample(x, s, q, dq, ddq),
-        };
-        for j in 0..self.dof {
-            q[j] = p.q[j].eval(x);
-            dq[j] = p.dq[j].eval(x);
-            ddq[j] = p.ddq[j].eval(x);
+        if self.kind != DiscretizationKind::CentralDifference {
+            return self.sample(x, s, q, dq, ddq);
         }
-    }
-
-    /// The forms at s on the C1 cubic Hermite through the node values with central
-    /// slopes (central differences).
-    fn central_cubic_forms(&self, s: f64) -> PointForms {
-        let nint = self.intervals;
-        let h = 1.0 / nint as f64;
+        // The evaluation points of central differences are its nodes.
+        let h = 1.0 / self.intervals as f64;
         let s = s.clamp(0.0, 1.0);
-        let i = ((s / h).floor() as usize).min(nint - 1);
+        let i = ((s / h).floor() as usize).min(self.intervals - 1);
         let u = (s - i as f64 * h) / h;
-        let (a, b) = (
-            central_node_forms(self.dof, nint, i),
-            central_node_forms(self.dof, nint, i + 1),
-        );
         let [c, dc] = hermite_basis(u);
         let ddc = hermite_basis_second(u);
-        let mix = |w: [f64; 4], scale: f64, j: usize| {
-            LinearForm::combine(&[
-                (&a.q[j], w[0] * scale),
-                (&a.dq[j], w[1] * h * scale),
-                (&b.q[j], w[2] * scale),
-                (&b.dq[j], w[3] * h * scale),
-            ])
-        };
-        PointForms {
-            s,
-            q: (0..self.dof).map(|j| mix(c, 1.0, j)).collect(),
-            dq: (0..self.dof).map(|j| mix(dc, 1.0 / h, j)).collect(),
-            ddq: (0..self.dof).map(|j| mix(ddc, 1.0 / (h * h), j)).collect(),
+        let (a, b) = (&self.points[i], &self.points[i + 1]);
+        for j in 0..self.dof {
+            let (qa, qb) = (a.q[j].eval(x), b.q[j].eval(x));
+            let (va, vb) = (a.dq[j].eval(x), b.dq[j].eval(x));
+            q[j] = c[0] * qa + c[1] * h * va + c[2] * qb + c[3] * h * vb;
+            dq[j] = (dc[0] * qa + dc[2] * qb) / h + dc[1] * va + dc[3] * vb;
+            ddq[j] = (ddc[0] * qa + ddc[2] * qb) / (h * h) + (ddc[1] * va + ddc[3] * vb) / h;
         }
     }
 
