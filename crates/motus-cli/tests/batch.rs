@@ -74,11 +74,9 @@ fn one_process_and_three_merged_shards_give_the_same_table() {
             "-o",
             single.to_str().unwrap(),
             "--quiet",
-            // One thread, like the shards: with two cases solved at once in one process
-            // the last bits of a solve can differ (an open defect, docs/populations.md),
-            // and a hard case's iterations with them.
+            // Two cases at once, against shards of one thread each below.
             "--threads",
-            "1",
+            "2",
         ])
         .output()
         .unwrap());

@@ -27,7 +27,7 @@ use motus_model::dynamics::{forward_kinematics, point_position};
 use motus_model::file::{build_model, InertiaSpec, ModelSpec, ShapeSpec};
 use motus_model::{Data, JointKind, Model};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 
 /// Which body.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -224,7 +224,7 @@ pub fn subject_model(person: &Person, body: Body) -> Result<SubjectModel, Popula
         .iter()
         .map(|g| measure_index(g.measure).expect("maps name known measures"))
         .collect();
-    let mut factors: HashMap<&'static str, f64> =
+    let mut factors: BTreeMap<&'static str, f64> =
         map.measures.iter().map(|g| (g.measure, s)).collect();
     let mut spec = base.clone();
     let mut modelled = vec![0.0; map.measures.len()];
@@ -255,7 +255,7 @@ pub fn subject_model(person: &Person, body: Body) -> Result<SubjectModel, Popula
     let strength = if name == "upper_body" && person.sex == Sex::Female {
         female_strength_ratios()?
     } else {
-        HashMap::new()
+        BTreeMap::new()
     };
     let mean_strength = if strength.is_empty() {
         1.0
@@ -328,9 +328,9 @@ pub fn subject_model(person: &Person, body: Body) -> Result<SubjectModel, Popula
 fn link_factors(
     spec: &ModelSpec,
     map: &SegmentMap,
-    factors: &HashMap<&'static str, f64>,
+    factors: &BTreeMap<&'static str, f64>,
     s: f64,
-) -> HashMap<String, f64> {
+) -> BTreeMap<String, f64> {
     spec.joints
         .iter()
         .map(|j| {
@@ -348,7 +348,7 @@ fn link_factors(
 fn geometry(
     base: &ModelSpec,
     map: &SegmentMap,
-    factors: &HashMap<&'static str, f64>,
+    factors: &BTreeMap<&'static str, f64>,
     s: f64,
     file: &str,
 ) -> Result<ModelSpec, PopulationError> {
@@ -447,13 +447,14 @@ pub fn read_measures(model: &Model, map: &SegmentMap) -> Result<Vec<f64>, Popula
 }
 
 /// Female/male strength per unit of (body mass x stature) of each joint the two
-/// whole-body models share, from their torque limits (mean of both senses).
-fn female_strength_ratios() -> Result<HashMap<String, f64>, PopulationError> {
+/// whole-body models share, from their torque limits (mean of both senses). Ordered,
+/// so that their mean is summed in one order in every process.
+fn female_strength_ratios() -> Result<BTreeMap<String, f64>, PopulationError> {
     let (m, _) = builtin_spec("whole_body").map_err(PopulationError::Model)?;
     let (f, _) = builtin_spec("whole_body_female").map_err(PopulationError::Model)?;
     let unit = |s: &ModelSpec| s.reference_mass.unwrap_or(1.0) * s.reference_stature.unwrap_or(1.0);
     let (um, uf) = (unit(&m), unit(&f));
-    let mut out = HashMap::new();
+    let mut out = BTreeMap::new();
     for jm in &m.joints {
         let Some(tm) = jm.torque_limits else { continue };
         let Some(tf) = f

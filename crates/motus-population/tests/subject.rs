@@ -171,3 +171,17 @@ fn impossible_people_are_refused_with_the_key() {
         "{e}"
     );
 }
+
+/// The same person gives the same model to the last bit, however the maps inside are
+/// seeded (each HashMap has its own random seed, so 20 builds in one process see
+/// different iteration orders): batch shards in separate processes depend on it.
+#[test]
+fn the_same_person_gives_the_same_model_to_the_last_bit() {
+    for body in [Body::UpperBody, Body::WholeBody] {
+        let person = Person::at_percentiles(Sex::Female, 5.0, 5.0).unwrap();
+        let first = subject_model(&person, body).unwrap().to_toml();
+        for _ in 0..20 {
+            assert_eq!(subject_model(&person, body).unwrap().to_toml(), first);
+        }
+    }
+}
