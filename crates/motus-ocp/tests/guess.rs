@@ -62,6 +62,36 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
     }
 }
 
+/// With discomfort in the objective the IK posture stays out of the 10 % limit bands of
+/// every actuated joint that starts outside them, and the default guess starts near
+/// the optimum's objective (the IK nearest q0 alone bent the lumbar spine to 2.3 % of
+/// its range from its limit: a start objective of 23 against 0.012 at the optimum).
+#[test]
+fn with_discomfort_the_ik_posture_stays_out_of_the_limit_bands() {
+    use motus_ocp::strategy::guess::COMFORT_BAND;
+    use motus_solve::Nlp;
+    let t = reach();
+    let p = &t.problem;
+    let q = ik_posture(p, &PounceSolver).expect("the reach target is reachable");
+    assert!(target_miss(p, &q) < 1e-6);
+    for (j, joint) in p.model.joints.iter().enumerate() {
+        let band = COMFORT_BAND * (joint.q_upper - joint.q_lower);
+        let (lo, hi) = (joint.q_lower + band, joint.q_upper - band);
+        if joint.actuated && p.q0[j] >= lo && p.q0[j] <= hi {
+            assert!(
+                q[j] >= lo - 1e-9 && q[j] <= hi + 1e-9,
+                "{} = {} in a limit band (outside [{lo}, {hi}])",
+                joint.name,
+                q[j]
+            );
+        }
+    }
+    let (mut nlp, _) = transcribe(&t).unwrap();
+    let x0 = nlp.initial_guess().to_vec();
+    let start = nlp.objective(&x0).unwrap();
+    assert!(start < 0.1, "start objective {start}");
+}
+
 #[test]
 fn unreachable_target_within_the_joint_limits_is_an_error() {
     // The two-link arm (links 0.4 m) reaching behind itself: within the chain's reach

@@ -13,6 +13,10 @@
 //!   ```
 //!   The reference is the start posture q0 (not q^N) so that the guessed motion is as
 //!   short as possible; dividing by the range makes radians and metres comparable.
+//!   When the objective has discomfort, the IK is first solved without the 10 % limit
+//!   bands where its penalties rise to G (a posture there starts the solve at an
+//!   objective thousands of times the optimum's), then, if no posture reaches the
+//!   targets that way, within the whole bounds.
 //!   Jacobian rows of points from the analytic point Jacobians, of clearances by
 //!   forward-mode AD; the Hessian of the Lagrangian by AD ([`crate::ad`]).
 //! * The default profile ([`default_profile`]): from q0 to the IK posture (minimum-jerk
@@ -86,15 +90,22 @@ pub fn ik_posture_with(
         ..SolverOptions::default()
     };
     let started = std::time::Instant::now();
-    let starts = ik_starts(p);
+    let comfort = comfort_bounds(p);
+    let passes: Vec<&[(f64, f64)]> = match &comfort {
+        Some(c) => vec![c, &p.q_bounds],
+        None => vec![&p.q_bounds],
+    };
     let mut last = None;
-    for (k, start) in starts.iter().enumerate() {
+    let attempts = passes
+        .iter()
+        .flat_map(|b| ik_starts(p, b).into_iter().map(move |s| (*b, s)));
+    for (k, (bounds, start)) in attempts.enumerate() {
         let mut opts = options.clone();
         if let Some(limit) = options.max_seconds {
             opts.max_seconds = Some(limit - started.elapsed().as_secs_f64());
         }
-        let mut nlp = IkNlp::new(p);
-        nlp.start.clone_from(start);
+        let mut nlp = IkNlp::new(p, bounds);
+        nlp.start = start;
         let solution = solver.solve(&mut nlp, &opts, &mut |_| {});
         let q = solution.x;
         let miss = if q.len() == p.model.dof() && q.iter().all(|v| v.is_finite()) {
@@ -151,13 +162,48 @@ fn nearest_turn(p: &Problem, mut q: Vec<f64>) -> Vec<f64> {
     q
 }
 
-/// The start postures of the IK: q0, q0 moved by 5 % of each joint's range (1 rad or
-/// 1 m when unbounded) with alternating signs, the opposite move, and the middle of the
-/// ranges (q0 where unbounded); all within the bounds.
-fn ik_starts(p: &Problem) -> Vec<Vec<f64>> {
+/// With discomfort in the objective, the joint bounds without the 10 % limit bands of
+/// Marler's penalties (where a posture costs up to G per joint) on each side of an
+/// actuated joint where q0 lies outside that band; `None` without discomfort.
+fn comfort_bounds(p: &Problem) -> Option<Vec<(f64, f64)>> {
+    if !p
+        .terms
+        .iter()
+        .any(|(_, t)| matches!(t, crate::task::Term::Discomfort { .. }))
+    {
+        return None;
+    }
+    let bounds = p
+        .model
+        .joints
+        .iter()
+        .zip(&p.q_bounds)
+        .zip(&p.q0)
+        .map(|((joint, &(lo, hi)), &q0)| {
+            let band = COMFORT_BAND * (joint.q_upper - joint.q_lower);
+            if !joint.actuated || !band.is_finite() {
+                return (lo, hi);
+            }
+            let (inner_lo, inner_hi) = (joint.q_lower + band, joint.q_upper - band);
+            (
+                if q0 >= inner_lo { lo.max(inner_lo) } else { lo },
+                if q0 <= inner_hi { hi.min(inner_hi) } else { hi },
+            )
+        })
+        .collect();
+    Some(bounds)
+}
+
+/// The width of the discomfort term's limit bands, a fraction of the joint's range.
+pub const COMFORT_BAND: f64 = 0.1;
+
+/// The start postures of the IK within `bounds`: q0, q0 moved by 5 % of each joint's
+/// range (1 rad or 1 m when unbounded) with alternating signs, the opposite move, and
+/// the middle of the ranges (q0 where unbounded); all within the bounds.
+fn ik_starts(p: &Problem, bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
     let clamp = |q: Vec<f64>| -> Vec<f64> {
         q.iter()
-            .zip(&p.q_bounds)
+            .zip(bounds)
             .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
             .collect()
     };
@@ -172,7 +218,7 @@ fn ik_starts(p: &Problem) -> Vec<Vec<f64>> {
     let moved = |sign: f64| {
         clamp(
             p.q0.iter()
-                .zip(&p.q_bounds)
+                .zip(bounds)
                 .enumerate()
                 .map(|(j, (v, b))| {
                     let s = if j % 2 == 0 { sign } else { -sign };
@@ -183,7 +229,7 @@ fn ik_starts(p: &Problem) -> Vec<Vec<f64>> {
     };
     let middle =
         p.q0.iter()
-            .zip(&p.q_bounds)
+            .zip(bounds)
             .map(|(v, (lo, hi))| {
                 if lo.is_finite() && hi.is_finite() {
                     0.5 * (lo + hi)
@@ -401,7 +447,7 @@ impl LocalFunction for IkRows {
 }
 
 impl IkNlp {
-    fn new(p: &Problem) -> Self {
+    fn new(p: &Problem, bounds: &[(f64, f64)]) -> Self {
         let n = p.model.dof();
         let mut points = Vec::new();
         let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
@@ -436,7 +482,7 @@ impl IkNlp {
         let m = rows.outputs();
         let jac_structure = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
         let hess_structure = (0..n).flat_map(|i| (0..=i).map(move |j| (i, j))).collect();
-        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = p.q_bounds.iter().copied().unzip();
+        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = bounds.iter().copied().unzip();
         let weights = p
             .q_bounds
             .iter()
@@ -451,7 +497,7 @@ impl IkNlp {
             .collect();
         let start =
             p.q0.iter()
-                .zip(&p.q_bounds)
+                .zip(bounds)
                 .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
                 .collect();
         let np = rows.points.len();
@@ -603,7 +649,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../examples/upper-body/reach-around-obstacle.toml");
         let task = load_task(&path, &Default::default()).expect("example task");
-        let mut nlp = IkNlp::new(&task.problem);
+        let mut nlp = IkNlp::new(&task.problem, &task.problem.q_bounds);
         assert!(!nlp.rows.collisions.checks.is_empty() && !nlp.rows.points.is_empty());
         let n = nlp.n();
         let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();
