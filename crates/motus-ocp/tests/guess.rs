@@ -613,7 +613,9 @@ fn auto_continuation_stages_fine_central_difference_meshes_by_tenfold_refinement
 
 /// The arm straight (its natural posture, where the hand's Jacobian is singular) with a
 /// reachable hand target: the task of issue 20 that used to fail with "no posture
-/// reaches the final targets".
+/// reaches the final targets". The IK failed at once from every start: the planar
+/// arm's hand z has no gradient anywhere, and that row broke the solver's constraint
+/// qualification; it is now left out when the target already meets it.
 const SINGULAR_START: &str = r#"
 model = "two_link_arm"
 [time]
@@ -631,7 +633,6 @@ guess = "ik"
 "#;
 
 #[test]
-#[ignore = "open (issue 20): pounce's IK fails from all four starts, and the solve from the auto IK posture was locally infeasible before the whole-turn fix, not yet re-measured"]
 fn the_ik_guess_reaches_a_reachable_target_from_a_singular_start() {
     let here = std::path::Path::new(".");
     let t = Task::from_toml(SINGULAR_START, "singular.toml", here, &Default::default()).unwrap();

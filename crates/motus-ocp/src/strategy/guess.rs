@@ -395,6 +395,42 @@ fn through_waypoints(p: &Problem, end: &[f64], smooth: bool) -> Profile {
     }
 }
 
+/// Per final target and world axis, the point's coordinate when it does not depend on
+/// q (its Jacobian row vanishes at q0 and at three postures far from it), else `None`.
+fn constant_coordinates(p: &Problem) -> Vec<[Option<f64>; 3]> {
+    let n = p.model.dof();
+    let probes: Vec<Vec<f64>> = (0..4)
+        .map(|k| {
+            (0..n)
+                .map(|j| p.q0[j] + 0.7 * (k as f64 * (j as f64 + 1.3)).sin())
+                .collect()
+        })
+        .collect();
+    let mut data = Data::<f64>::new(&p.model);
+    let mut jac = vec![0.0; 3 * n];
+    let mut moves = vec![[false; 3]; p.final_points.len()];
+    for q in &probes {
+        forward_kinematics(&p.model, &mut data, q);
+        for (k, &(pt, _)) in p.final_points.iter().enumerate() {
+            let point = &p.model.points[pt];
+            point_jacobian(&p.model, &data, point.link, &point.position, &mut jac);
+            for (axis, m) in moves[k].iter_mut().enumerate() {
+                *m |= jac[axis * n..(axis + 1) * n].iter().any(|v| *v != 0.0);
+            }
+        }
+    }
+    forward_kinematics(&p.model, &mut data, &p.q0);
+    p.final_points
+        .iter()
+        .zip(&moves)
+        .map(|(&(pt, _), m)| {
+            let point = &p.model.points[pt];
+            let x = point_position(&data, point.link, &point.position).0;
+            [0, 1, 2].map(|a| (!m[a]).then_some(x[a]))
+        })
+        .collect()
+}
+
 /// The NLP of [`ik_posture`]: variables q, rows (targets x, y, z per point), (path
 /// bounds), (clearances).
 struct IkNlp {
@@ -451,9 +487,17 @@ impl IkNlp {
         let n = p.model.dof();
         let mut points = Vec::new();
         let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
-        for &(pt, target) in &p.final_points {
+        let constant = constant_coordinates(p);
+        for (k, &(pt, target)) in p.final_points.iter().enumerate() {
             let point = &p.model.points[pt];
             for (axis, &t) in target.iter().enumerate() {
+                // A row with no gradient anywhere (z of a planar arm) breaks the
+                // constraint qualification of every posture; met, it says nothing.
+                if let Some(v) = constant[k][axis] {
+                    if (v - t).abs() <= IK_TARGET_TOLERANCE {
+                        continue;
+                    }
+                }
                 points.push((point.link, point.position, axis));
                 g_lower.push(t);
                 g_upper.push(t);
