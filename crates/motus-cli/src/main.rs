@@ -16,7 +16,7 @@ use motus_report::result::{read_result_dir, write_result_dir, ResultFile};
 use motus_report::{
     check_writable_dir, check_writable_file, result_file, table, write_atomically, ReportError,
 };
-use motus_solve::IterationInfo;
+use motus_solve::{IterationInfo, WarmStart};
 use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
@@ -216,14 +216,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// The start of a solve from the result in `dir`, validated like any result; a note
-/// when it was solved for another model.
-fn guess_samples(dir: &Path, model: &motus_model::Model) -> Result<motus_ocp::Samples> {
-    let (samples, note) = read_result_dir(dir)?.guess_for(dir, model)?;
+/// The start of a solve of `task` from the result in `dir`, validated like any result
+/// (a note when it was solved for another model), with its multipliers when it was
+/// solved on the same transcription.
+fn guess_start(dir: &Path, task: &Task) -> Result<(motus_ocp::Samples, Option<WarmStart>)> {
+    let result = read_result_dir(dir)?;
+    let (samples, note) = result.guess_for(dir, &task.problem.model)?;
     if let Some(note) = note {
         errln!("note: {note}");
     }
-    Ok(samples)
+    Ok((samples, result.warm_start_for(task)))
 }
 
 fn read_result(dir: &Path) -> Result<(ResultFile, motus_model::Model)> {
@@ -315,13 +317,25 @@ fn solve_command(
             }
         });
     }
-    let start = match guess {
-        Some(dir) => Some(guess_samples(dir, &t.problem.model)?),
-        None => None,
+    let (start, warm) = match guess {
+        Some(dir) => {
+            let (samples, warm) = guess_start(dir, &t)?;
+            (Some(samples), warm)
+        }
+        None => (None, None),
     };
     let mut printer = progress_printer(quiet);
     let guess_file = guess.unwrap_or(Path::new(".")).join("result.json");
-    let outcome = solve(&t, Some(stop), start.as_ref(), &mut printer).map_err(|e| {
+    let mut options = t.solver.options(Some(stop));
+    options.warm_start = warm;
+    let solved = motus_ocp::solve_task(
+        &t,
+        t.solver.solver(),
+        &options,
+        start.as_ref(),
+        &mut printer,
+    );
+    let outcome = solved.map(|(o, _)| o).map_err(|e| {
         anyhow!(
             "{}",
             e.message(

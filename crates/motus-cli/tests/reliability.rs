@@ -403,6 +403,46 @@ fn a_guess_from_another_model_is_noted() {
     );
 }
 
+/// A result carries its multipliers, and a guess from it on the same transcription
+/// starts from them too: the same task from its own solution converges in fewer
+/// iterations than from the solution's motion alone.
+#[test]
+fn a_guess_on_the_same_transcription_starts_from_the_multipliers_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    assert_eq!(solve_case1(&first, &[]).status.code(), Some(0));
+    let read = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("result.json")).unwrap()).unwrap()
+    };
+    let r = read(&first);
+    let m = &r["multipliers"];
+    assert_eq!(m["constraints"].as_array().unwrap().len(), r["constraints"]);
+    assert_eq!(m["lower"].as_array().unwrap().len(), r["variables"]);
+    assert_eq!(m["upper"].as_array().unwrap().len(), r["variables"]);
+    let warm = dir.path().join("warm");
+    assert_eq!(
+        solve_case1(&warm, &["--guess", s(&first)]).status.code(),
+        Some(0)
+    );
+    let mut bare = r.clone();
+    bare.as_object_mut().unwrap().remove("multipliers");
+    std::fs::write(first.join("result.json"), bare.to_string()).unwrap();
+    let primal = dir.path().join("primal");
+    assert_eq!(
+        solve_case1(&primal, &["--guess", s(&first)]).status.code(),
+        Some(0)
+    );
+    let (w, p) = (read(&warm), read(&primal));
+    assert!(
+        (w["objective"].as_f64().unwrap() / p["objective"].as_f64().unwrap() - 1.0).abs() < 1e-9
+    );
+    let (wi, pi) = (
+        w["iterations"].as_u64().unwrap(),
+        p["iterations"].as_u64().unwrap(),
+    );
+    assert!(wi < pi, "with multipliers {wi} iterations, without {pi}");
+}
+
 /// The objective of the last progress line of `stderr` and of its summary line.
 fn last_progress_and_summary(e: &str) -> (f64, f64) {
     let progress = e

@@ -90,6 +90,42 @@ pub struct ResultFile {
     /// elimination; see docs/task-format.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<motus_ocp::transcription::accuracy::Accuracy>,
+    /// The solution's multipliers, for a warm start from this result (`motus solve
+    /// --guess`) on the same transcription; absent when the solve did not succeed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multipliers: Option<Multipliers>,
+}
+
+/// A solution's multipliers in the NLP's order: one per constraint row, and per
+/// variable of its lower and upper bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Multipliers {
+    pub constraints: Vec<f64>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl Multipliers {
+    /// Those of a successful solution, else `None`.
+    pub fn of(solution: &motus_solve::Solution) -> Option<Multipliers> {
+        let all = (solution.constraint_multipliers.iter())
+            .chain(&solution.bound_multipliers_lower)
+            .chain(&solution.bound_multipliers_upper);
+        (solution.status.is_success() && all.clone().all(|v| v.is_finite())).then(|| Multipliers {
+            constraints: solution.constraint_multipliers.clone(),
+            lower: solution.bound_multipliers_lower.clone(),
+            upper: solution.bound_multipliers_upper.clone(),
+        })
+    }
+
+    pub fn warm_start(&self) -> motus_solve::WarmStart {
+        motus_solve::WarmStart {
+            constraint_multipliers: self.constraints.clone(),
+            bound_multipliers_lower: self.lower.clone(),
+            bound_multipliers_upper: self.upper.clone(),
+        }
+    }
 }
 
 fn yes() -> bool {

@@ -3,7 +3,7 @@
 
 use crate::balance::add_balance;
 use crate::result::{
-    ContactInfo, ObjectiveTermValue, ResultFile, StageResult, Trajectory, RESULT_FILE,
+    ContactInfo, Multipliers, ObjectiveTermValue, ResultFile, StageResult, Trajectory, RESULT_FILE,
 };
 use crate::ReportError;
 use motus_model::file::model_to_spec;
@@ -123,6 +123,7 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
         },
         ergonomics: None,
         accuracy: o.accuracy.clone(),
+        multipliers: Multipliers::of(&o.solution),
     };
     // The trajectory is the model's own, so the balance quantities always compute; a
     // failed solve's non-finite samples give non-finite values, as its motion has.
@@ -142,6 +143,27 @@ pub fn result_file(task_name: &str, task: &Task, outcome: &Outcome) -> ResultFil
 }
 
 impl ResultFile {
+    /// The result's multipliers as a warm start for `task`, when it was solved with the
+    /// same formulation, discretization and mesh for a model with the same joints (the
+    /// NLP then has the same variables and rows in the same order; the solver checks
+    /// the counts again).
+    pub fn warm_start_for(&self, task: &Task) -> Option<motus_solve::WarmStart> {
+        let m = &task.method;
+        let joints = task.problem.model.joints.iter().map(|j| j.name.as_str());
+        let same = self.formulation == m.formulation().as_str()
+            && self.discretization == m.discretization_name()
+            && self.intervals == m.intervals()
+            && self.control_points == m.control_points()
+            && self
+                .trajectory
+                .joint_names
+                .iter()
+                .map(String::as_str)
+                .eq(joints);
+        same.then(|| self.multipliers.as_ref().map(Multipliers::warm_start))
+            .flatten()
+    }
+
     /// The motion of the result as the start of a solve of `model`, checked like any
     /// result (its own model must be valid), with a note when the result was solved for
     /// another model than `model` (its motion is then used joint by joint, in order).

@@ -16,9 +16,8 @@ use motus_ocp::strategy::guess::ik_posture;
 use motus_ocp::task::build_task;
 use motus_ocp::{solve_task, Samples};
 use motus_report::ergonomics::Ergonomics;
-use motus_report::result::write_result_dir;
+use motus_report::result::{write_result_dir, Multipliers};
 use motus_report::write_atomically;
-use motus_solve::WarmStart;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -65,15 +64,7 @@ pub struct CaseRecord {
     /// Its solution's multipliers, for children's warm starts (used when their
     /// transcription has the same shape).
     #[serde(default)]
-    pub multipliers: Option<StoredMultipliers>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StoredMultipliers {
-    pub constraints: Vec<f64>,
-    pub lower: Vec<f64>,
-    pub upper: Vec<f64>,
+    pub multipliers: Option<Multipliers>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -346,14 +337,9 @@ impl Context<'_> {
         let parent = parent.filter(|(_, r)| r.status == "solved");
         let warm = parent.and_then(|(id, r)| r.start.as_ref().map(|s| (id, s.samples())));
         let mut warm_options = options.clone();
-        warm_options.warm_start =
-            parent
-                .and_then(|(_, r)| r.multipliers.as_ref())
-                .map(|m| WarmStart {
-                    constraint_multipliers: m.constraints.clone(),
-                    bound_multipliers_lower: m.lower.clone(),
-                    bound_multipliers_upper: m.upper.clone(),
-                });
+        warm_options.warm_start = parent
+            .and_then(|(_, r)| r.multipliers.as_ref())
+            .map(Multipliers::warm_start);
         let attempt = |start: Option<&Samples>| {
             let o = if start.is_some() {
                 &warm_options
@@ -409,11 +395,7 @@ impl Context<'_> {
         record.ergonomics = result.ergonomics.clone();
         if o.solution.status.is_success() {
             record.start = Some(StoredStart::of(&o.trajectory));
-            record.multipliers = Some(StoredMultipliers {
-                constraints: o.solution.constraint_multipliers.clone(),
-                lower: o.solution.bound_multipliers_lower.clone(),
-                upper: o.solution.bound_multipliers_upper.clone(),
-            });
+            record.multipliers = Multipliers::of(&o.solution);
         }
         if self.sweep.write_results {
             let dir = cases_dir(self.out).join(&case.id);

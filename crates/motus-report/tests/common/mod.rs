@@ -225,6 +225,7 @@ pub fn result_for(spec: &ModelSpec, traj: Trajectory, task: &str) -> ResultFile 
         trajectory: traj,
         ergonomics: None,
         accuracy: None,
+        multipliers: None,
     }
 }
 
