@@ -1,5 +1,5 @@
-//! Cost of the model algorithms on the built-in models (the ~30-DOF upper body and the
-//! two-link arm) at a fixed pseudo-random state:
+//! Cost of the model algorithms on the built-in models (the ~30-DOF upper body, the
+//! two-link arm and the 49-DOF whole body) at a fixed pseudo-random state:
 //!
 //! ```text
 //! cargo bench -p motus-model --bench dynamics -- --warm-up-time 1 --measurement-time 3
@@ -9,8 +9,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use motus_model::derivatives::{
     inverse_dynamics_derivatives, inverse_dynamics_derivatives_ad,
     inverse_dynamics_weighted_gradient, inverse_dynamics_weighted_gradient_hessian,
-    inverse_dynamics_weighted_hessian, inverse_dynamics_weighted_hessian_hyperdual,
-    DerivativeWorkspace,
+    inverse_dynamics_weighted_gradient_hessian_tangents, inverse_dynamics_weighted_hessian,
+    inverse_dynamics_weighted_hessian_hyperdual, DerivativeWorkspace,
 };
 use motus_model::dynamics::{forward_dynamics, forward_kinematics, inverse_dynamics, mass_matrix};
 use motus_model::{builtin, Data, Model};
@@ -127,14 +127,36 @@ fn bench_model(c: &mut Criterion, name: &str) {
     });
     // With the f64 passes kept, the point stays: as when an interior-point iteration
     // asks for the Hessian at the point of its Jacobian.
-    for (label, alternate) in [
-        ("weighted gradient and Hessian", true),
-        ("weighted gradient and Hessian, f64 passes kept", false),
+    type Kernel = fn(
+        &Model,
+        &mut DerivativeWorkspace,
+        &[f64],
+        &[f64],
+        &[f64],
+        &[motus_model::ExternalForce],
+        &[f64],
+        &mut [f64],
+        &mut [f64],
+    );
+    let second_order: Kernel = inverse_dynamics_weighted_gradient_hessian;
+    let tangents: Kernel = inverse_dynamics_weighted_gradient_hessian_tangents;
+    for (label, alternate, kernel) in [
+        ("weighted gradient and Hessian", true, second_order),
+        (
+            "weighted gradient and Hessian, f64 passes kept",
+            false,
+            second_order,
+        ),
+        (
+            "weighted gradient and Hessian (tangent passes, reference)",
+            true,
+            tangents,
+        ),
     ] {
         group.bench_function(label, |b| {
             b.iter(|| {
                 let q = if alternate { &points[next()] } else { &q };
-                inverse_dynamics_weighted_gradient_hessian(
+                kernel(
                     &model,
                     &mut ws,
                     black_box(q),
@@ -167,6 +189,11 @@ fn bench_model(c: &mut Criterion, name: &str) {
             })
         },
     );
+    if n > 30 {
+        // The hyper-dual reference takes minutes to sample at this size.
+        group.finish();
+        return;
+    }
     group.bench_with_input(
         BenchmarkId::new("weighted Hessian (hyper-dual reference)", n),
         &n,
@@ -191,6 +218,7 @@ fn bench_model(c: &mut Criterion, name: &str) {
 fn benches(c: &mut Criterion) {
     bench_model(c, "upper_body");
     bench_model(c, "two_link_arm");
+    bench_model(c, "whole_body");
 }
 
 criterion_group!(dynamics, benches);

@@ -143,6 +143,8 @@ use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
 use std::ops::Mul;
 
+mod second_order;
+
 /// Directions propagated per dual-number evaluation.
 pub const CHUNK: usize = 8;
 /// The dual number of the chunked forward-mode passes: `CHUNK` directions at a time.
@@ -1073,6 +1075,7 @@ pub struct DerivativeWorkspace {
     ad_qdd: Vec<Dual>,
     ad_out: Vec<Dual>,
     hyper: Option<Box<HyperWorkspace>>,
+    second_order: Vec<second_order::SecondOrderJoint>,
 }
 
 impl DerivativeWorkspace {
@@ -1106,6 +1109,7 @@ impl DerivativeWorkspace {
             ad_qdd: vec![zero; n],
             ad_out: vec![zero; 3 * n],
             hyper: None,
+            second_order: vec![second_order::SecondOrderJoint::zero(); n],
         }
     }
 
@@ -1282,16 +1286,15 @@ pub fn inverse_dynamics_weighted_hessian(
     ws.tangent.grad = grad;
 }
 
-/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n) and the exact
-/// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
-/// qdd) together.
+/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n, equal to
+/// rounding) and the exact Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n)
+/// of lambda^T tau(q, qd, qdd) together.
 ///
-/// Method: the columns of q_k are a forward-mode derivative (`Dual64` or
-/// [`Lanes<2>`](Lanes) by the model's size, see the module documentation) of the O(n)
-/// analytic weighted gradient; the qd-qd block follows from the
-/// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
-/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
-/// blocks are then symmetrised (the two mixed partials agree to rounding).
+/// Method: analytic second-order recursions contracted with lambda (see
+/// `derivatives/second_order.rs`): from the f64 passes at the point (kept, see
+/// [`PointPasses`]), one forward and one backward pass of O(n) and a few dot products
+/// per (joint, ancestor) pair. [`inverse_dynamics_weighted_gradient_hessian_tangents`]
+/// is the former method by tangent passes, kept as a reference.
 #[allow(clippy::too_many_arguments)]
 pub fn inverse_dynamics_weighted_gradient_hessian(
     model: &Model,
@@ -1304,15 +1307,51 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
     grad: &mut [f64],
     out: &mut [f64],
 ) {
+    check_lengths(ws.n, [q, qd, qdd, lambda], grad, out);
+    let real = ws.real.at(model, q, qd, qdd, external);
+    second_order::weighted_gradient_hessian(
+        model,
+        real,
+        external,
+        lambda,
+        &mut ws.second_order,
+        grad,
+        out,
+    );
+}
+
+/// Panics unless q, qd, qdd and lambda have length n, `grad` 3n and `out` (3n)^2.
+fn check_lengths(n: usize, inputs: [&[f64]; 4], grad: &[f64], out: &[f64]) {
+    assert!(
+        inputs.iter().all(|x| x.len() == n),
+        "q, qd, qdd and lambda must have length {n}"
+    );
+    assert_eq!(grad.len(), 3 * n, "grad must have length 3n");
+    assert_eq!(out.len(), 9 * n * n, "out must have length (3n)^2");
+}
+
+/// The same as [`inverse_dynamics_weighted_gradient_hessian`] by the former method,
+/// kept as a reference for tests and benchmarks: the columns of q_k are a forward-mode
+/// derivative (`Dual64` or [`Lanes<2>`](Lanes) by the model's size, see the module
+/// documentation) of the O(n) analytic weighted gradient; the qd-qd block follows from
+/// the linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
+/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
+/// blocks are then symmetrised (the two mixed partials agree to rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_gradient_hessian_tangents(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    grad: &mut [f64],
+    out: &mut [f64],
+) {
     let n = ws.n;
     let nv = 3 * n;
-    assert!(
-        q.len() == n && qd.len() == n && qdd.len() == n,
-        "state vectors must have length {n}"
-    );
-    assert_eq!(lambda.len(), n, "lambda must have length {n}");
-    assert_eq!(grad.len(), nv, "grad must have length 3n");
-    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
+    check_lengths(n, [q, qd, qdd, lambda], grad, out);
     let real = ws.real.at(model, q, qd, qdd, external);
     let t = &mut ws.tangent;
     match &mut t.kind {

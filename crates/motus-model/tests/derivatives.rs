@@ -498,7 +498,7 @@ fn weighted_hessian_matches_finite_differences_and_hyper_duals_on_fixed_models()
 }
 
 /// The gradient and Hessian of one `inverse_dynamics_weighted_gradient_hessian` call
-/// against the separate O(n) gradient and the hyper-dual reference Hessian.
+/// against the separate O(n) gradient (to rounding) and the hyper-dual reference Hessian.
 fn check_gradient_hessian(model: &Model, rng: &mut Rng, with_forces: bool) {
     let n = model.dof();
     let nv = 3 * n;
@@ -516,7 +516,10 @@ fn check_gradient_hessian(model: &Model, rng: &mut Rng, with_forces: bool) {
     );
     let mut g_ref = vec![0.0; nv];
     inverse_dynamics_weighted_gradient(model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut g_ref);
-    assert_eq!(g, g_ref, "{}: gradient", model.name);
+    // Two algorithms (second-order recursions, subtree sums of the first derivatives):
+    // equal to rounding.
+    let gtol = 1e-12 * (1.0 + max_abs(&g_ref));
+    assert_matrix_close("gradient-Hessian's gradient", model, &g, &g_ref, gtol);
     let mut h_ref = vec![0.0; nv * nv];
     inverse_dynamics_weighted_hessian_hyperdual(
         model, &mut ws, &q, &qd, &qdd, &ext, &lambda, &mut h_ref,
