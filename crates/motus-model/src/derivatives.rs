@@ -15,7 +15,9 @@
 //!   without forming the matrices;
 //! * [`inverse_dynamics_weighted_hessian`]: the exact Hessian of lambda^T tau with
 //!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian),
-//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it;
+//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it, by
+//!   second-order recursions ([`inverse_dynamics_weighted_gradient_hessian_tangents`],
+//!   by tangent passes, is their reference);
 //! * [`point_jacobian_ad`] (a check of the analytic
 //!   [`point_jacobian`]) and [`point_weighted_hessian`]
 //!   (second derivatives of w . x(q) for a point x fixed on a link, by dual numbers;
@@ -83,7 +85,17 @@
 //!
 //! # Method: the weighted Hessian
 //!
-//! The passes are generic over the scalar, so the q columns of the Hessian of
+//! [`inverse_dynamics_weighted_gradient_hessian`] uses second-order recursions
+//! contracted with lambda (`derivatives/second_order.rs`, where the derivation is):
+//! lambda^T tau = sum_j L_j . f_j with L_j the velocity body j would have at qd =
+//! lambda; from the f64 passes below, one more forward and backward pass of O(n)
+//! give per-joint vectors and the derivatives of each joint's subtree sums along its
+//! own coordinate, and each entry of a (joint, ancestor) pair is a short dot product
+//! of the two: O(n d) in all, without dual numbers.
+//!
+//! The former method, kept as the reference
+//! [`inverse_dynamics_weighted_gradient_hessian_tangents`]: the passes are generic
+//! over the scalar, so the q columns of the Hessian of
 //! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
 //! g_qdd): one direction per pass in scalar [`Dual64`] for models of up to 4 joints,
 //! two per pass in [`Lanes<2>`](crate::lanes::Lanes) (a plain array of tangents)
@@ -130,7 +142,11 @@
 //! Hessian against finite differences of the exact gradient and against the
 //! hyper-dual reference (also through the combined gradient and Hessian), the point
 //! derivatives likewise, on every built-in model, the
-//! 7-DOF reference chain and random trees of up to 40 joints.
+//! 7-DOF reference chain and random trees of up to 40 joints. `tests/second_order.rs`:
+//! the second-order Hessian against the hyper-dual and the tangent references (to
+//! 1e-10 of its largest entry) and its gradient against central differences of
+//! lambda^T tau, on the built-ins, their scaled subjects and random trees with
+//! unactuated joints.
 
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, joint_axis, mass_matrix, point_jacobian, point_position,
