@@ -4,7 +4,9 @@
 //! num-dual's `DualSVec64<L>` keeps its derivative in an `Option` of a nalgebra
 //! vector; a weighted-Hessian pass with `DualSVec64<2>` cost more than two passes of
 //! the scalar `Dual64`. The plain array computes the real part once for all lanes:
-//! [`crate::derivatives`] takes two tangents per pass with `Lanes<2>` on models of
+//! the reference weighted Hessian of [`crate::derivatives`] (by tangent passes,
+//! `inverse_dynamics_weighted_gradient_hessian_tangents`) takes two tangents per pass
+//! with `Lanes<2>` on models of
 //! more than 4 joints, where that is faster, while on the 2-link arm the scalar
 //! `Dual64` stays faster despite more instructions (figures in
 //! `docs/performance.md`, "Dynamics kernels"). Every function

@@ -9,12 +9,13 @@
 //!   upper body, a 49-DOF whole body on a floating pelvis, male and female);
 //! * [`dynamics`]: forward kinematics, Jacobians, RNEA, CRBA, forward dynamics, all
 //!   writing into a preallocated [`Data`] and generic over the scalar;
-//! * [`derivatives`]: exact first and second derivatives of inverse dynamics;
+//! * [`derivatives`]: exact first and second derivatives of inverse dynamics (the
+//!   weighted Hessian by second-order recursions);
 //! * [`jacobian_derivative`]: d (J mu) / dq of a point Jacobian, for contact forces;
 //! * [`mapping`]: OpenSim coordinates -> model joints (`models/*.opensim.toml`), for
 //!   comparing predicted motions with measured ones;
 //! * [`lanes`]: a dual number with several directions in a plain array, for the
-//!   tangent passes of the weighted Hessian;
+//!   tangent passes of the reference weighted Hessian;
 //! * [`spatial`]: the algebra all of them use (3-vectors, 3x3 matrices, 6-D spatial
 //!   vectors, rigid-body inertias, DH twists), generic over the scalar.
 
