@@ -82,14 +82,41 @@ pub(super) struct SecondOrderJoint {
     rate_v: WorldInertia<f64>,
     rate_lam: WorldInertia<f64>,
     external: ExternalSums,
-    /// Row vectors of k: [U, w, u, omega] and [S, -2 u].
-    row_q: [f64; 21],
-    row_qd: [f64; 12],
-    /// Column vectors of m: [DF, DP, DQ, DE], [dF/dqd, dQ/dqd], I^c S and
-    /// [DQ, DP] (for the rows of qd_k, qdd_k of an ancestor k).
-    col_q: [f64; 21],
-    col_qd: [f64; 12],
-    col_qdd: [f64; 6],
+    rows: Rows,
+    cols: Cols,
+}
+
+/// The vectors of joint k when it is the ancestor of a pair (k, m): each entry of
+/// the pair is one of them dotted with one of m's [`Cols`].
+#[derive(Debug, Clone, Copy)]
+struct Rows {
+    /// [U, w, u, omega], for H[q_k, q_m].
+    q: [f64; 21],
+    /// [U, u], for H[q_k, qd_m].
+    q_qd: [f64; 12],
+    /// U, for H[q_k, qdd_m].
+    u: [f64; 6],
+    /// S, for H[qd_k, qd_m] and H[qdd_k, q_m].
+    s: [f64; 6],
+    /// [S, -2 u], for H[qd_k, q_m].
+    qd: [f64; 12],
+}
+
+/// The vectors of joint m, the descendant of a pair (or k itself).
+#[derive(Debug, Clone, Copy)]
+struct Cols {
+    /// -[DF, DP, DQ, DE].
+    q: [f64; 21],
+    /// -[dF/dqd, dQ/dqd].
+    qd: [f64; 12],
+    /// -I^c S.
+    qdd: [f64; 6],
+    /// dQ/dqd.
+    q_qd: [f64; 6],
+    /// [DQ, DP].
+    dq_dp: [f64; 12],
+    /// DP.
+    dp: [f64; 6],
 }
 
 /// Subtree sums over external forces F at world points p with V the velocity of the
@@ -144,11 +171,21 @@ impl SecondOrderJoint {
             rate_v: WorldInertia::zero(),
             rate_lam: WorldInertia::zero(),
             external: ExternalSums::zero(),
-            row_q: [0.0; 21],
-            row_qd: [0.0; 12],
-            col_q: [0.0; 21],
-            col_qd: [0.0; 12],
-            col_qdd: [0.0; 6],
+            rows: Rows {
+                q: [0.0; 21],
+                q_qd: [0.0; 12],
+                u: [0.0; 6],
+                s: [0.0; 6],
+                qd: [0.0; 12],
+            },
+            cols: Cols {
+                q: [0.0; 21],
+                qd: [0.0; 12],
+                qdd: [0.0; 6],
+                q_qd: [0.0; 6],
+                dq_dp: [0.0; 12],
+                dp: [0.0; 6],
+            },
         }
     }
 }
@@ -299,21 +336,31 @@ pub(super) fn weighted_gradient_hessian(
         grad[n + j] = s.dot(qs) - 2.0 * u.dot(ps);
         grad[2 * n + j] = s.dot(ps);
 
-        put6(&mut jp.row_q[0..6], big_u, 1.0);
-        put6(&mut jp.row_q[6..12], w, 1.0);
-        put6(&mut jp.row_q[12..18], u, 1.0);
-        jp.row_q[18..21].copy_from_slice(&omega.0);
-        put6(&mut jp.row_qd[0..6], s, 1.0);
-        put6(&mut jp.row_qd[6..12], u, -2.0);
-        put6(&mut jp.col_q[0..6], &d_f, -1.0);
-        put6(&mut jp.col_q[6..12], &d_p, -1.0);
-        put6(&mut jp.col_q[12..18], &d_q, -1.0);
+        let r = &mut jp.rows;
+        put6(&mut r.q[0..6], big_u, 1.0);
+        put6(&mut r.q[6..12], w, 1.0);
+        put6(&mut r.q[12..18], u, 1.0);
+        r.q[18..21].copy_from_slice(&omega.0);
+        put6(&mut r.q_qd[0..6], big_u, 1.0);
+        put6(&mut r.q_qd[6..12], u, 1.0);
+        put6(&mut r.u, big_u, 1.0);
+        put6(&mut r.s, s, 1.0);
+        put6(&mut r.qd[0..6], s, 1.0);
+        put6(&mut r.qd[6..12], u, -2.0);
+        let c = &mut jp.cols;
+        put6(&mut c.q[0..6], &d_f, -1.0);
+        put6(&mut c.q[6..12], &d_p, -1.0);
+        put6(&mut c.q[12..18], &d_q, -1.0);
         for r in 0..3 {
-            jp.col_q[18 + r] = -d_e.0[r];
+            c.q[18 + r] = -d_e.0[r];
         }
-        put6(&mut jp.col_qd[0..6], &f_qd, -1.0);
-        put6(&mut jp.col_qd[6..12], &q_qd, -1.0);
-        put6(&mut jp.col_qdd, &i_s, -1.0);
+        put6(&mut c.qd[0..6], &f_qd, -1.0);
+        put6(&mut c.qd[6..12], &q_qd, -1.0);
+        put6(&mut c.qdd, &i_s, -1.0);
+        put6(&mut c.q_qd, &q_qd, 1.0);
+        put6(&mut c.dq_dp[0..6], &d_q, 1.0);
+        put6(&mut c.dq_dp[6..12], &d_p, 1.0);
+        put6(&mut c.dp, &d_p, 1.0);
         if let Some(p) = joint.parent {
             let (lo, hi) = joints.split_at_mut(j);
             let (parent, child) = (&mut lo[p], &hi[0]);
@@ -330,47 +377,21 @@ pub(super) fn weighted_gradient_hessian(
     // Pairs: m and each k on the way up from m.
     out.iter_mut().for_each(|v| *v = 0.0);
     for m in 0..n {
-        let jm = &joints[m];
-        // [DQ, DP] for the qd_k row (with S_k, -2 u_k) and DP for the qdd_k row.
-        let mut dq_dp = [0.0; 12];
-        let mut dp = [0.0; 6];
-        for r in 0..6 {
-            dq_dp[r] = -jm.col_q[12 + r];
-            dq_dp[6 + r] = -jm.col_q[6 + r];
-            dp[r] = -jm.col_q[6 + r];
-        }
-        let mut row_u = [0.0; 12];
+        let cm = &joints[m].cols;
         let mut k = m;
         loop {
-            let jk = &joints[k];
-            let hqq = dot(&jk.row_q, &jm.col_q);
-            out[k * nv + m] = hqq;
-            out[m * nv + k] = hqq;
-            // [U_k, u_k] against [dF/dqd_m, dQ/dqd_m] (negated).
-            row_u[..6].copy_from_slice(&jk.row_q[0..6]);
-            row_u[6..].copy_from_slice(&jk.row_q[12..18]);
-            let h = dot(&row_u, &jm.col_qd);
-            out[k * nv + n + m] = h;
-            out[(n + m) * nv + k] = h;
-            let mut u6 = [0.0; 6];
-            u6.copy_from_slice(&jk.row_q[0..6]);
-            let h = dot(&u6, &jm.col_qdd);
-            out[k * nv + 2 * n + m] = h;
-            out[(2 * n + m) * nv + k] = h;
-            let mut s6 = [0.0; 6];
-            s6.copy_from_slice(&jk.row_qd[0..6]);
-            let mut cs = [0.0; 6];
-            cs.copy_from_slice(&jm.col_qd[6..12]);
-            let h = -dot(&s6, &cs);
-            out[(n + k) * nv + n + m] = h;
-            out[(n + m) * nv + n + k] = h;
+            let rk = &joints[k].rows;
+            let mut pair = |r: usize, c: usize, h: f64| {
+                out[r * nv + c] = h;
+                out[c * nv + r] = h;
+            };
+            pair(k, m, dot(&rk.q, &cm.q));
+            pair(k, n + m, dot(&rk.q_qd, &cm.qd));
+            pair(k, 2 * n + m, dot(&rk.u, &cm.qdd));
+            pair(n + k, n + m, dot(&rk.s, &cm.q_qd));
             if k != m {
-                let h = dot(&jk.row_qd, &dq_dp);
-                out[m * nv + n + k] = h;
-                out[(n + k) * nv + m] = h;
-                let h = dot(&s6, &dp);
-                out[m * nv + 2 * n + k] = h;
-                out[(2 * n + k) * nv + m] = h;
+                pair(m, n + k, dot(&rk.qd, &cm.dq_dp));
+                pair(m, 2 * n + k, dot(&rk.s, &cm.dp));
             }
             match model.joints[k].parent {
                 Some(p) => k = p,
