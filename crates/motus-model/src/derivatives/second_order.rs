@@ -40,7 +40,7 @@
 //! own coordinate, per joint m,
 //!
 //! ```text
-//! DF_m = S_m x* F_m - I^c_m w_m - B^c_m u_m + (omega_m x* of the external forces' moment arms)
+//! DF_m = S_m x* F_m - I^c_m w_m - B^c_m u_m - sum_e (p_e x (F_e x omega_m), F_e x omega_m)
 //! DP_m = S_m x* P_m - I^c_m U_m
 //! DQ_m = S_m x* Q_m - C^c_m u_m - B^c_m^T U_m
 //! DE_m = sum_e (omega_m x V_e - U_m(p_e)) x F_e
@@ -69,7 +69,7 @@ use crate::model::Model;
 use crate::spatial::{SpatialVector, M3, V3};
 
 /// The per-joint quantities of the passes: L and U, the subtree sums, and (after the
-/// backward pass) the joint's vectors of the pair loop.
+/// backward pass) the joint's vectors of the pair loop ([`Rows`], [`Cols`]).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct SecondOrderJoint {
     lam: SpatialVector<f64>,
