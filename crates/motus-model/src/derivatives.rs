@@ -15,7 +15,9 @@
 //!   without forming the matrices;
 //! * [`inverse_dynamics_weighted_hessian`]: the exact Hessian of lambda^T tau with
 //!   respect to x = (q, qd, qdd), 3n x 3n (the dynamics part of a Lagrangian Hessian),
-//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it;
+//!   and [`inverse_dynamics_weighted_gradient_hessian`], the gradient with it, by
+//!   second-order recursions ([`inverse_dynamics_weighted_gradient_hessian_tangents`],
+//!   by tangent passes, is their reference);
 //! * [`point_jacobian_ad`] (a check of the analytic
 //!   [`point_jacobian`]) and [`point_weighted_hessian`]
 //!   (second derivatives of w . x(q) for a point x fixed on a link, by dual numbers;
@@ -83,7 +85,17 @@
 //!
 //! # Method: the weighted Hessian
 //!
-//! The passes are generic over the scalar, so the q columns of the Hessian of
+//! [`inverse_dynamics_weighted_gradient_hessian`] uses second-order recursions
+//! contracted with lambda (`derivatives/second_order.rs`, where the derivation is):
+//! lambda^T tau = sum_j L_j . f_j with L_j the velocity body j would have at qd =
+//! lambda; from the f64 passes below, one more forward and backward pass of O(n)
+//! give per-joint vectors and the derivatives of each joint's subtree sums along its
+//! own coordinate, and each entry of a (joint, ancestor) pair is a short dot product
+//! of the two: O(n d) in all, without dual numbers.
+//!
+//! The former method, kept as the reference
+//! [`inverse_dynamics_weighted_gradient_hessian_tangents`]: the passes are generic
+//! over the scalar, so the q columns of the Hessian of
 //! lambda^T tau are forward-mode derivatives of that O(n) gradient g = (g_q, g_qd,
 //! g_qdd): one direction per pass in scalar [`Dual64`] for models of up to 4 joints,
 //! two per pass in [`Lanes<2>`](crate::lanes::Lanes) (a plain array of tangents)
@@ -130,7 +142,11 @@
 //! Hessian against finite differences of the exact gradient and against the
 //! hyper-dual reference (also through the combined gradient and Hessian), the point
 //! derivatives likewise, on every built-in model, the
-//! 7-DOF reference chain and random trees of up to 40 joints.
+//! 7-DOF reference chain and random trees of up to 40 joints. `tests/second_order.rs`:
+//! the second-order Hessian against the hyper-dual and the tangent references (to
+//! 1e-10 of its largest entry) and its gradient against central differences of
+//! lambda^T tau, on the built-ins, their scaled subjects and random trees with
+//! unactuated joints.
 
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, joint_axis, mass_matrix, point_jacobian, point_position,
@@ -142,6 +158,8 @@ use crate::spatial::{c, congruence, Inertia, Real, SpatialVector, M3, V3};
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual64, DualSVec64, HyperDualSVec64};
 use std::ops::Mul;
+
+mod second_order;
 
 /// Directions propagated per dual-number evaluation.
 pub const CHUNK: usize = 8;
@@ -1073,6 +1091,7 @@ pub struct DerivativeWorkspace {
     ad_qdd: Vec<Dual>,
     ad_out: Vec<Dual>,
     hyper: Option<Box<HyperWorkspace>>,
+    second_order: Vec<second_order::SecondOrderJoint>,
 }
 
 impl DerivativeWorkspace {
@@ -1106,6 +1125,7 @@ impl DerivativeWorkspace {
             ad_qdd: vec![zero; n],
             ad_out: vec![zero; 3 * n],
             hyper: None,
+            second_order: vec![second_order::SecondOrderJoint::zero(); n],
         }
     }
 
@@ -1282,16 +1302,15 @@ pub fn inverse_dynamics_weighted_hessian(
     ws.tangent.grad = grad;
 }
 
-/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n) and the exact
-/// Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n) of lambda^T tau(q, qd,
-/// qdd) together.
+/// The gradient (as [`inverse_dynamics_weighted_gradient`], length 3n, equal to
+/// rounding) and the exact Hessian (as [`inverse_dynamics_weighted_hessian`], 3n x 3n)
+/// of lambda^T tau(q, qd, qdd) together.
 ///
-/// Method: the columns of q_k are a forward-mode derivative (`Dual64` or
-/// [`Lanes<2>`](Lanes) by the model's size, see the module documentation) of the O(n)
-/// analytic weighted gradient; the qd-qd block follows from the
-/// linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
-/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
-/// blocks are then symmetrised (the two mixed partials agree to rounding).
+/// Method: analytic second-order recursions contracted with lambda (see
+/// `derivatives/second_order.rs`): from the f64 passes at the point (kept, see
+/// [`PointPasses`]), one forward and one backward pass of O(n) and a few dot products
+/// per (joint, ancestor) pair. [`inverse_dynamics_weighted_gradient_hessian_tangents`]
+/// is the former method by tangent passes, kept as a reference.
 #[allow(clippy::too_many_arguments)]
 pub fn inverse_dynamics_weighted_gradient_hessian(
     model: &Model,
@@ -1304,15 +1323,51 @@ pub fn inverse_dynamics_weighted_gradient_hessian(
     grad: &mut [f64],
     out: &mut [f64],
 ) {
+    check_lengths(ws.n, [q, qd, qdd, lambda], grad, out);
+    let real = ws.real.at(model, q, qd, qdd, external);
+    second_order::weighted_gradient_hessian(
+        model,
+        real,
+        external,
+        lambda,
+        &mut ws.second_order,
+        grad,
+        out,
+    );
+}
+
+/// Panics unless q, qd, qdd and lambda have length n, `grad` 3n and `out` (3n)^2.
+fn check_lengths(n: usize, inputs: [&[f64]; 4], grad: &[f64], out: &[f64]) {
+    assert!(
+        inputs.iter().all(|x| x.len() == n),
+        "q, qd, qdd and lambda must have length {n}"
+    );
+    assert_eq!(grad.len(), 3 * n, "grad must have length 3n");
+    assert_eq!(out.len(), 9 * n * n, "out must have length (3n)^2");
+}
+
+/// The same as [`inverse_dynamics_weighted_gradient_hessian`] by the former method,
+/// kept as a reference for tests and benchmarks: the columns of q_k are a forward-mode
+/// derivative (`Dual64` or [`Lanes<2>`](Lanes) by the model's size, see the module
+/// documentation) of the O(n) analytic weighted gradient; the qd-qd block follows from
+/// the linearity of lambda^T dtau/dqd in qd (one velocity-only pass per column,
+/// `Passes::qd_column`), and the remaining blocks by symmetry. The q-q and qd-qd
+/// blocks are then symmetrised (the two mixed partials agree to rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_weighted_gradient_hessian_tangents(
+    model: &Model,
+    ws: &mut DerivativeWorkspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    external: &[ExternalForce],
+    lambda: &[f64],
+    grad: &mut [f64],
+    out: &mut [f64],
+) {
     let n = ws.n;
     let nv = 3 * n;
-    assert!(
-        q.len() == n && qd.len() == n && qdd.len() == n,
-        "state vectors must have length {n}"
-    );
-    assert_eq!(lambda.len(), n, "lambda must have length {n}");
-    assert_eq!(grad.len(), nv, "grad must have length 3n");
-    assert_eq!(out.len(), nv * nv, "out must have length (3n)^2");
+    check_lengths(n, [q, qd, qdd, lambda], grad, out);
     let real = ws.real.at(model, q, qd, qdd, external);
     let t = &mut ws.tangent;
     match &mut t.kind {
