@@ -27,6 +27,20 @@ fn solve(t: &Task) -> Outcome {
     o
 }
 
+/// The solve ends at the optimum of `objective` (to 1e-8 relative) in at most `iterations`.
+fn assert_optimum_within(o: &Outcome, objective: f64, iterations: usize) {
+    let f = o.solution.objective;
+    assert!(
+        (f - objective).abs() <= 1e-8 * objective.abs(),
+        "objective {f:e}, not {objective:e}"
+    );
+    assert!(
+        o.solution.iterations <= iterations,
+        "{} iterations, more than {iterations}",
+        o.solution.iterations
+    );
+}
+
 /// The end-effector targets are reached and the motion ends at rest (to `tolerance`,
 /// m and rad/s).
 fn assert_targets_reached_at_rest(t: &Task, o: &Outcome, tolerance: f64) {
@@ -170,6 +184,9 @@ fn lift_and_place_carries_the_box_to_the_shelf() {
     let o = solve(&t);
     assert_targets_reached_at_rest(&t, &o, 1e-6);
     assert_limits_hold(&p.model, &o, 1e-3);
+    // The optimum the file's comment names, in 87 iterations (150 while a step into
+    // the discomfort's limit penalties could raise the objective 4000-fold).
+    assert_optimum_within(&o, 8.349011866078e-2, 90);
     // Holding the box still at the start costs more torque than holding the arms.
     let mut data = motus_model::Data::<f64>::new(&p.model);
     let zeros = vec![0.0; p.model.dof()];

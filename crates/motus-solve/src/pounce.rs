@@ -33,7 +33,7 @@ const BOUND_INF: f64 = 2e19;
 ///
 /// Options set on every solve (beyond those mapped from [`SolverOptions`]):
 /// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control),
-/// `nlp_scaling_method=gradient-based`, `honor_original_bounds=no` (the front
+/// `nlp_scaling_method=gradient-based`, `obj_max_inc=2` (see `configure`), `honor_original_bounds=no` (the front
 /// end moves the returned point into the declared box where that adds no
 /// violation), `print_level=0`, and pounce's automatic re-solves
 /// (`mu_strategy_fallback`, `dual_divergence_retry`, `solve_quality_audit`)
@@ -169,6 +169,9 @@ fn map_status(status: ApplicationReturnStatus, had_eval_errors: bool) -> SolveSt
     }
 }
 
+/// Orders of magnitude a line-search trial may raise the barrier objective by.
+const OBJ_MAX_INC: f64 = 2.0;
+
 /// Option values rejected by pounce's registry.
 struct InvalidOption;
 
@@ -210,6 +213,11 @@ fn configure(
             .map_err(|_| InvalidOption)
     };
     n("tol", options.tolerance)?;
+    // A trial point may raise the barrier objective by at most 10^2 x max(10, |phi|)
+    // (IPOPT's default: 10^5 x): the discomfort measure's limit penalties (a 100th
+    // power, eq. 13) let a step that lowers the violation raise the objective by
+    // orders of magnitude, which then takes tens of iterations to undo.
+    n("obj_max_inc", OBJ_MAX_INC)?;
     n("acceptable_tol", options.acceptable_tolerance)?;
     n("constr_viol_tol", options.constraint_tolerance)?;
     // IPOPT's default acceptable violation is 1e-2, far too loose for
