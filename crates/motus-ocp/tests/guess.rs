@@ -48,6 +48,17 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
             joint.q_upper
         );
     }
+    // Clear of the discomfort's limit bands (the outer tenth of each range): the
+    // posture with the lumbar flexion 2 % of its range from its limit is no guess.
+    for (j, &(lo, hi)) in p.q_bounds.iter().enumerate() {
+        let inset = 0.1 * (hi - lo) - 1e-6;
+        assert!(
+            q[j] >= lo + inset && q[j] <= hi - inset,
+            "{} = {} within a tenth of [{lo}, {hi}]",
+            p.model.joints[j].name,
+            q[j]
+        );
+    }
     // The default guess of the transcription ends at that posture.
     let (nlp, _) = transcribe(&t).unwrap();
     let samples = nlp.trajectory(nlp.initial_guess(), 11);
@@ -60,6 +71,38 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
     for (a, b) in samples.q[0].iter().zip(&p.q0) {
         assert!((a - b).abs() < 1e-12, "the guess starts at q0");
     }
+}
+
+#[test]
+fn ik_posture_goes_into_the_limit_bands_when_only_there_the_target_is_reached() {
+    // The reach's hand where q0 with the lumbar flexion 1 % of its range above its
+    // limit puts it, every other joint held within 1 mrad of q0: only the lumbar
+    // flexion in the outer tenth of its range reaches it.
+    let mut t = reach();
+    let p = &mut t.problem;
+    let lumbar = p.model.joint_index("lumbar_flexion").unwrap();
+    let (lo, hi) = p.q_bounds[lumbar];
+    let mut at = p.q0.clone();
+    at[lumbar] = lo + 0.01 * (hi - lo);
+    for (j, b) in p.q_bounds.iter_mut().enumerate() {
+        if j != lumbar {
+            *b = (at[j] - 1e-3, at[j] + 1e-3);
+        }
+    }
+    let hand = p.final_points[0].0;
+    p.final_points = vec![(hand, [0.0; 3])];
+    let mut data = motus_model::Data::<f64>::new(&p.model);
+    motus_model::dynamics::forward_kinematics(&p.model, &mut data, &at);
+    let point = &p.model.points[hand];
+    let x = motus_model::dynamics::point_position(&data, point.link, &point.position).0;
+    p.final_points = vec![(hand, [x[0], x[1], x[2]])];
+    let q = ik_posture(p, &PounceSolver).expect("the target is reachable");
+    assert!(target_miss(p, &q) < 1e-6, "miss {}", target_miss(p, &q));
+    assert!(
+        q[lumbar] < lo + 0.1 * (hi - lo),
+        "lumbar flexion {}",
+        q[lumbar]
+    );
 }
 
 #[test]

@@ -122,6 +122,9 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
     let o = solve(&reach);
     assert_targets_reached_at_rest(&reach, &o, 1e-6);
     assert_limits_hold(&reach.problem.model, &o, 1e-3);
+    // The optimum pounce also reaches without scaling (to 3e-12), in 25 iterations from
+    // an IK guess clear of the discomfort's limit bands (33 from one in them).
+    assert_optimum_within(&o, 1.176459782478e-2, 25);
 
     let around = example("reach-around-obstacle");
     let margin = around.problem.collision_margin;

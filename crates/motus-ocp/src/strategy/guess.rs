@@ -13,6 +13,9 @@
 //!   ```
 //!   The reference is the start posture q0 (not q^N) so that the guessed motion is as
 //!   short as possible; dividing by the range makes radians and metres comparable.
+//!   It is solved first with the limits moved a tenth of each range inwards
+//!   ([`IK_LIMIT_MARGIN`], where the discomfort's limit penalties rise), and within the
+//!   limits themselves when the targets need a joint closer to its limit.
 //!   Jacobian rows of points from the analytic point Jacobians, of clearances by
 //!   forward-mode AD; the Hessian of the Lagrangian by AD ([`crate::ad`]).
 //! * The default profile ([`default_profile`]): from q0 to the IK posture (minimum-jerk
@@ -60,6 +63,12 @@ impl GuessError {
 /// Tolerance on the target distance of an accepted IK posture, m.
 const IK_TARGET_TOLERANCE: f64 = 1e-6;
 
+/// Fraction of each bounded joint's range at either end that the IK posture keeps
+/// clear of when the targets allow: the bands where the discomfort measure's limit
+/// penalties rise (eq. 13). A guess inside them starts the solve at a steep, costly
+/// posture it spends its first iterations leaving (docs/performance.md).
+const IK_LIMIT_MARGIN: f64 = 0.1;
+
 /// The posture closest to q0 (see the module doc) that reaches every final target.
 pub fn ik_posture(p: &Problem, solver: &dyn NlpSolver) -> Result<Vec<f64>, GuessError> {
     ik_posture_with(p, solver, &SolverOptions::default())
@@ -87,14 +96,21 @@ pub fn ik_posture_with(
     };
     let started = std::time::Instant::now();
     let starts = ik_starts(p);
+    // From q0 within the margin first, then from every start within the joint limits.
+    let attempts = std::iter::once((IK_LIMIT_MARGIN, &starts[0]))
+        .chain(starts.iter().map(|start| (0.0, start)));
     let mut last = None;
-    for (k, start) in starts.iter().enumerate() {
+    for (k, (margin, start)) in attempts.enumerate() {
         let mut opts = options.clone();
         if let Some(limit) = options.max_seconds {
             opts.max_seconds = Some(limit - started.elapsed().as_secs_f64());
         }
-        let mut nlp = IkNlp::new(p);
-        nlp.start.clone_from(start);
+        let mut nlp = IkNlp::new(p, margin);
+        nlp.start = start
+            .iter()
+            .zip(nlp.x_lower.iter().zip(&nlp.x_upper))
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect();
         let solution = solver.solve(&mut nlp, &opts, &mut |_| {});
         let q = solution.x;
         let miss = if q.len() == p.model.dof() && q.iter().all(|v| v.is_finite()) {
@@ -401,7 +417,8 @@ impl LocalFunction for IkRows {
 }
 
 impl IkNlp {
-    fn new(p: &Problem) -> Self {
+    /// The IK within the joint bounds moved inwards by `margin` of each finite range.
+    fn new(p: &Problem, margin: f64) -> Self {
         let n = p.model.dof();
         let mut points = Vec::new();
         let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
@@ -436,7 +453,18 @@ impl IkNlp {
         let m = rows.outputs();
         let jac_structure = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
         let hess_structure = (0..n).flat_map(|i| (0..=i).map(move |j| (i, j))).collect();
-        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = p.q_bounds.iter().copied().unzip();
+        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = p
+            .q_bounds
+            .iter()
+            .map(|&(lo, hi)| {
+                let inset = margin * (hi - lo);
+                if inset.is_finite() {
+                    (lo + inset, hi - inset)
+                } else {
+                    (lo, hi)
+                }
+            })
+            .unzip();
         let weights = p
             .q_bounds
             .iter()
@@ -603,7 +631,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../examples/upper-body/reach-around-obstacle.toml");
         let task = load_task(&path, &Default::default()).expect("example task");
-        let mut nlp = IkNlp::new(&task.problem);
+        let mut nlp = IkNlp::new(&task.problem, 0.0);
         assert!(!nlp.rows.collisions.checks.is_empty() && !nlp.rows.points.is_empty());
         let n = nlp.n();
         let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();
