@@ -155,6 +155,8 @@ fn minimum_time_reach_is_limited_by_the_model() {
         panic!("free final time");
     };
     let o = solve(&p);
+    // In 59 iterations (113 while a fixed barrier pushed T to its upper bound first).
+    assert_optimum_within(&o, 1.160810159052e-1, 60);
     // The solver stops on its scaled problem, here with rows up to 2e-5 off
     // (velocities of about 10 rad/s).
     assert_targets_reached_at_rest(&p, &o, 1e-4);
@@ -187,9 +189,9 @@ fn lift_and_place_carries_the_box_to_the_shelf() {
     let o = solve(&t);
     assert_targets_reached_at_rest(&t, &o, 1e-6);
     assert_limits_hold(&p.model, &o, 1e-3);
-    // The optimum the file's comment names, in 87 iterations (150 while a step into
+    // The optimum the file's comment names, in 91 iterations (150 while a step into
     // the discomfort's limit penalties could raise the objective 4000-fold).
-    assert_optimum_within(&o, 8.349011866078e-2, 90);
+    assert_optimum_within(&o, 8.349011866078e-2, 95);
     // Holding the box still at the start costs more torque than holding the arms.
     let mut data = motus_model::Data::<f64>::new(&p.model);
     let zeros = vec![0.0; p.model.dof()];

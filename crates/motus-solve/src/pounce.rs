@@ -32,8 +32,9 @@ const BOUND_INF: f64 = 2e19;
 /// The interior-point solver from the `pounce-rs` crate.
 ///
 /// Options set on every solve (beyond those mapped from [`SolverOptions`]):
-/// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control),
-/// `nlp_scaling_method=gradient-based`, `obj_max_inc=2` (see `configure`), `honor_original_bounds=no` (the front
+/// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control)
+/// with `adaptive_mu_globalization=never-monotone-mode` and `obj_max_inc=2` (see
+/// `configure`), `nlp_scaling_method=gradient-based`, `honor_original_bounds=no` (the front
 /// end moves the returned point into the declared box where that adds no
 /// violation), `print_level=0`, and pounce's automatic re-solves
 /// (`mu_strategy_fallback`, `dual_divergence_retry`, `solve_quality_audit`)
@@ -183,6 +184,10 @@ fn configure(
     let o = app.options_mut();
     let mut s = |k: &str, v: &str| o.set_string_value(k, v, true, true).map(drop);
     s("mu_strategy", "adaptive").map_err(|_| InvalidOption)?;
+    // The adaptive rule's safeguard switches to a fixed barrier when its oracle makes
+    // too little progress; on the minimum-time reach that held mu at 0.3 for 16
+    // iterations while the barrier of 2700 rows pushed T to its upper bound.
+    s("adaptive_mu_globalization", "never-monotone-mode").map_err(|_| InvalidOption)?;
     s("nlp_scaling_method", "gradient-based").map_err(|_| InvalidOption)?;
     // The front end's `finish` moves the point into the bounds where that adds no
     // violation (pounce's own move can violate sensitive rows by 1e-4).
