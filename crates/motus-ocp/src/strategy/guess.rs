@@ -139,7 +139,8 @@ pub fn ik_posture_with(
             status: solution.status.as_str().to_string(),
             miss,
             violation: solution.constraint_violation,
-            starts: k + 1,
+            // Start postures tried: q0's second attempt (k = 1) is the same posture.
+            starts: k.max(1),
         });
         if out_of_time {
             break;
