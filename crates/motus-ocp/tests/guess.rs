@@ -48,6 +48,17 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
             joint.q_upper
         );
     }
+    // Clear of the discomfort's limit bands (the outer tenth of each range): the
+    // posture with the lumbar flexion 2 % of its range from its limit is no guess.
+    for (j, &(lo, hi)) in p.q_bounds.iter().enumerate() {
+        let inset = 0.1 * (hi - lo) - 1e-6;
+        assert!(
+            q[j] >= lo + inset && q[j] <= hi - inset,
+            "{} = {} within a tenth of [{lo}, {hi}]",
+            p.model.joints[j].name,
+            q[j]
+        );
+    }
     // The default guess of the transcription ends at that posture.
     let (nlp, _) = transcribe(&t).unwrap();
     let samples = nlp.trajectory(nlp.initial_guess(), 11);
@@ -62,34 +73,48 @@ fn ik_posture_reaches_the_upper_body_target_within_the_joint_limits() {
     }
 }
 
-/// With discomfort in the objective the IK posture stays out of the 10 % limit bands of
-/// every actuated joint that starts outside them, and the default guess starts near
-/// the optimum's objective (the IK nearest q0 alone bent the lumbar spine to 2.3 % of
-/// its range from its limit: a start objective of 23 against 0.012 at the optimum).
+/// Clear of the limit bands, the default guess starts near the optimum's objective
+/// (the IK nearest q0 alone bent the lumbar spine to 2.3 % of its range from its
+/// limit: a start objective of 23 against 0.012 at the optimum).
 #[test]
-fn with_discomfort_the_ik_posture_stays_out_of_the_limit_bands() {
-    use motus_ocp::strategy::guess::COMFORT_BAND;
+fn the_reach_guess_starts_near_the_optimum_objective() {
     use motus_solve::Nlp;
-    let t = reach();
-    let p = &t.problem;
-    let q = ik_posture(p, &PounceSolver).expect("the reach target is reachable");
-    assert!(target_miss(p, &q) < 1e-6);
-    for (j, joint) in p.model.joints.iter().enumerate() {
-        let band = COMFORT_BAND * (joint.q_upper - joint.q_lower);
-        let (lo, hi) = (joint.q_lower + band, joint.q_upper - band);
-        if joint.actuated && p.q0[j] >= lo && p.q0[j] <= hi {
-            assert!(
-                q[j] >= lo - 1e-9 && q[j] <= hi + 1e-9,
-                "{} = {} in a limit band (outside [{lo}, {hi}])",
-                joint.name,
-                q[j]
-            );
-        }
-    }
-    let (mut nlp, _) = transcribe(&t).unwrap();
+    let (mut nlp, _) = transcribe(&reach()).unwrap();
     let x0 = nlp.initial_guess().to_vec();
     let start = nlp.objective(&x0).unwrap();
     assert!(start < 0.1, "start objective {start}");
+}
+
+#[test]
+fn ik_posture_goes_into_the_limit_bands_when_only_there_the_target_is_reached() {
+    // The reach's hand where q0 with the lumbar flexion 1 % of its range above its
+    // limit puts it, every other joint held within 1 mrad of q0: only the lumbar
+    // flexion in the outer tenth of its range reaches it.
+    let mut t = reach();
+    let p = &mut t.problem;
+    let lumbar = p.model.joint_index("lumbar_flexion").unwrap();
+    let (lo, hi) = p.q_bounds[lumbar];
+    let mut at = p.q0.clone();
+    at[lumbar] = lo + 0.01 * (hi - lo);
+    for (j, b) in p.q_bounds.iter_mut().enumerate() {
+        if j != lumbar {
+            *b = (at[j] - 1e-3, at[j] + 1e-3);
+        }
+    }
+    let hand = p.final_points[0].0;
+    p.final_points = vec![(hand, [0.0; 3])];
+    let mut data = motus_model::Data::<f64>::new(&p.model);
+    motus_model::dynamics::forward_kinematics(&p.model, &mut data, &at);
+    let point = &p.model.points[hand];
+    let x = motus_model::dynamics::point_position(&data, point.link, &point.position).0;
+    p.final_points = vec![(hand, [x[0], x[1], x[2]])];
+    let q = ik_posture(p, &PounceSolver).expect("the target is reachable");
+    assert!(target_miss(p, &q) < 1e-6, "miss {}", target_miss(p, &q));
+    assert!(
+        q[lumbar] < lo + 0.1 * (hi - lo),
+        "lumbar flexion {}",
+        q[lumbar]
+    );
 }
 
 #[test]

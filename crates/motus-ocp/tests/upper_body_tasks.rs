@@ -27,6 +27,20 @@ fn solve(t: &Task) -> Outcome {
     o
 }
 
+/// The solve ends at the optimum of `objective` (to 1e-8 relative) in at most `iterations`.
+fn assert_optimum_within(o: &Outcome, objective: f64, iterations: usize) {
+    let f = o.solution.objective;
+    assert!(
+        (f - objective).abs() <= 1e-8 * objective.abs(),
+        "objective {f:e}, not {objective:e}"
+    );
+    assert!(
+        o.solution.iterations <= iterations,
+        "{} iterations, more than {iterations}",
+        o.solution.iterations
+    );
+}
+
 /// The end-effector targets are reached and the motion ends at rest (to `tolerance`,
 /// m and rad/s).
 fn assert_targets_reached_at_rest(t: &Task, o: &Outcome, tolerance: f64) {
@@ -108,6 +122,9 @@ fn reach_and_reach_around_obstacle_solve_and_the_obstacle_changes_the_motion() {
     let o = solve(&reach);
     assert_targets_reached_at_rest(&reach, &o, 1e-6);
     assert_limits_hold(&reach.problem.model, &o, 1e-3);
+    // The optimum pounce also reaches without scaling (to 3e-12), in 25 iterations from
+    // an IK guess clear of the discomfort's limit bands (33 from one in them).
+    assert_optimum_within(&o, 1.176459782478e-2, 25);
 
     let around = example("reach-around-obstacle");
     let margin = around.problem.collision_margin;
@@ -138,6 +155,8 @@ fn minimum_time_reach_is_limited_by_the_model() {
         panic!("free final time");
     };
     let o = solve(&p);
+    // In 59 iterations (113 while a fixed barrier pushed T to its upper bound first).
+    assert_optimum_within(&o, 1.160810159052e-1, 60);
     // The solver stops on its scaled problem, here with rows up to 2e-5 off
     // (velocities of about 10 rad/s).
     assert_targets_reached_at_rest(&p, &o, 1e-4);
@@ -170,6 +189,10 @@ fn lift_and_place_carries_the_box_to_the_shelf() {
     let o = solve(&t);
     assert_targets_reached_at_rest(&t, &o, 1e-6);
     assert_limits_hold(&p.model, &o, 1e-3);
+    // The optimum the file's comment names, in 96 iterations (150 while a step into
+    // the discomfort's limit penalties could raise the objective 4000-fold; 91 with the
+    // tangent Hessian kernel, whose rounding differs: the count follows rounding).
+    assert_optimum_within(&o, 8.349011866078e-2, 105);
     // Holding the box still at the start costs more torque than holding the arms.
     let mut data = motus_model::Data::<f64>::new(&p.model);
     let zeros = vec![0.0; p.model.dof()];

@@ -32,8 +32,9 @@ const BOUND_INF: f64 = 2e19;
 /// The interior-point solver from the `pounce-rs` crate.
 ///
 /// Options set on every solve (beyond those mapped from [`SolverOptions`]):
-/// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control),
-/// `nlp_scaling_method=gradient-based`, `honor_original_bounds=no` (the front
+/// `mu_strategy=adaptive` (fewer iterations on long-horizon optimal control)
+/// with `adaptive_mu_globalization=never-monotone-mode` and `obj_max_inc=2` (see
+/// `configure`), `nlp_scaling_method=gradient-based`, `honor_original_bounds=no` (the front
 /// end moves the returned point into the declared box where that adds no
 /// violation), `print_level=0`, and pounce's automatic re-solves
 /// (`mu_strategy_fallback`, `dual_divergence_retry`, `solve_quality_audit`)
@@ -174,6 +175,9 @@ fn map_status(status: ApplicationReturnStatus, had_eval_errors: bool) -> SolveSt
 /// compact method's `WARM_BOUND_PUSH`.
 const WARM_START_PUSH: f64 = 1e-6;
 
+/// Orders of magnitude a line-search trial may raise the barrier objective by.
+const OBJ_MAX_INC: f64 = 2.0;
+
 /// Option values rejected by pounce's registry.
 struct InvalidOption;
 
@@ -185,6 +189,10 @@ fn configure(
     let o = app.options_mut();
     let mut s = |k: &str, v: &str| o.set_string_value(k, v, true, true).map(drop);
     s("mu_strategy", "adaptive").map_err(|_| InvalidOption)?;
+    // The adaptive rule's safeguard switches to a fixed barrier when its oracle makes
+    // too little progress; on the minimum-time reach that held mu at 0.3 for 16
+    // iterations while the barrier of 2700 rows pushed T to its upper bound.
+    s("adaptive_mu_globalization", "never-monotone-mode").map_err(|_| InvalidOption)?;
     s("nlp_scaling_method", "gradient-based").map_err(|_| InvalidOption)?;
     // The front end's `finish` moves the point into the bounds where that adds no
     // violation (pounce's own move can violate sensitive rows by 1e-4).
@@ -215,6 +223,11 @@ fn configure(
             .map_err(|_| InvalidOption)
     };
     n("tol", options.tolerance)?;
+    // A trial point may raise the barrier objective by at most 10^2 x max(10, |phi|)
+    // (IPOPT's default: 10^5 x): the discomfort measure's limit penalties (a 100th
+    // power, eq. 13) let a step that lowers the violation raise the objective by
+    // orders of magnitude, which then takes tens of iterations to undo.
+    n("obj_max_inc", OBJ_MAX_INC)?;
     n("acceptable_tol", options.acceptable_tolerance)?;
     n("constr_viol_tol", options.constraint_tolerance)?;
     // IPOPT's default acceptable violation is 1e-2, far too loose for

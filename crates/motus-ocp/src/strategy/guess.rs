@@ -13,10 +13,9 @@
 //!   ```
 //!   The reference is the start posture q0 (not q^N) so that the guessed motion is as
 //!   short as possible; dividing by the range makes radians and metres comparable.
-//!   When the objective has discomfort, the IK is first solved without the 10 % limit
-//!   bands where its penalties rise to G (a posture there starts the solve at an
-//!   objective thousands of times the optimum's), then, if no posture reaches the
-//!   targets that way, within the whole bounds.
+//!   It is solved first with the limits moved a tenth of each range inwards
+//!   ([`IK_LIMIT_MARGIN`], where the discomfort's limit penalties rise), and within the
+//!   limits themselves when the targets need a joint closer to its limit.
 //!   Jacobian rows of points from the analytic point Jacobians, of clearances by
 //!   forward-mode AD; the Hessian of the Lagrangian by AD ([`crate::ad`]).
 //! * The default profile ([`default_profile`]): from q0 to the IK posture (minimum-jerk
@@ -64,6 +63,12 @@ impl GuessError {
 /// Tolerance on the target distance of an accepted IK posture, m.
 const IK_TARGET_TOLERANCE: f64 = 1e-6;
 
+/// Fraction of each bounded joint's range at either end that the IK posture keeps
+/// clear of when the targets allow: the bands where the discomfort measure's limit
+/// penalties rise (eq. 13). A guess inside them starts the solve at a steep, costly
+/// posture it spends its first iterations leaving (docs/performance.md).
+const IK_LIMIT_MARGIN: f64 = 0.1;
+
 /// The posture closest to q0 (see the module doc) that reaches every final target.
 pub fn ik_posture(p: &Problem, solver: &dyn NlpSolver) -> Result<Vec<f64>, GuessError> {
     ik_posture_with(p, solver, &SolverOptions::default())
@@ -90,22 +95,22 @@ pub fn ik_posture_with(
         ..SolverOptions::default()
     };
     let started = std::time::Instant::now();
-    let comfort = comfort_bounds(p);
-    let passes: Vec<&[(f64, f64)]> = match &comfort {
-        Some(c) => vec![c, &p.q_bounds],
-        None => vec![&p.q_bounds],
-    };
+    let starts = ik_starts(p);
+    // From q0 within the margin first, then from every start within the joint limits.
+    let attempts = std::iter::once((IK_LIMIT_MARGIN, &starts[0]))
+        .chain(starts.iter().map(|start| (0.0, start)));
     let mut last = None;
-    let attempts = passes
-        .iter()
-        .flat_map(|b| ik_starts(p, b).into_iter().map(move |s| (*b, s)));
-    for (k, (bounds, start)) in attempts.enumerate() {
+    for (k, (margin, start)) in attempts.enumerate() {
         let mut opts = options.clone();
         if let Some(limit) = options.max_seconds {
             opts.max_seconds = Some(limit - started.elapsed().as_secs_f64());
         }
-        let mut nlp = IkNlp::new(p, bounds);
-        nlp.start = start;
+        let mut nlp = IkNlp::new(p, margin);
+        nlp.start = start
+            .iter()
+            .zip(nlp.x_lower.iter().zip(&nlp.x_upper))
+            .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+            .collect();
         let solution = solver.solve(&mut nlp, &opts, &mut |_| {});
         let q = solution.x;
         let miss = if q.len() == p.model.dof() && q.iter().all(|v| v.is_finite()) {
@@ -134,7 +139,8 @@ pub fn ik_posture_with(
             status: solution.status.as_str().to_string(),
             miss,
             violation: solution.constraint_violation,
-            starts: k + 1,
+            // Start postures tried: q0's second attempt (k = 1) is the same posture.
+            starts: k.max(1),
         });
         if out_of_time {
             break;
@@ -162,48 +168,13 @@ fn nearest_turn(p: &Problem, mut q: Vec<f64>) -> Vec<f64> {
     q
 }
 
-/// With discomfort in the objective, the joint bounds without the 10 % limit bands of
-/// Marler's penalties (where a posture costs up to G per joint) on each side of an
-/// actuated joint where q0 lies outside that band; `None` without discomfort.
-fn comfort_bounds(p: &Problem) -> Option<Vec<(f64, f64)>> {
-    if !p
-        .terms
-        .iter()
-        .any(|(_, t)| matches!(t, crate::task::Term::Discomfort { .. }))
-    {
-        return None;
-    }
-    let bounds = p
-        .model
-        .joints
-        .iter()
-        .zip(&p.q_bounds)
-        .zip(&p.q0)
-        .map(|((joint, &(lo, hi)), &q0)| {
-            let band = COMFORT_BAND * (joint.q_upper - joint.q_lower);
-            if !joint.actuated || !band.is_finite() {
-                return (lo, hi);
-            }
-            let (inner_lo, inner_hi) = (joint.q_lower + band, joint.q_upper - band);
-            (
-                if q0 >= inner_lo { lo.max(inner_lo) } else { lo },
-                if q0 <= inner_hi { hi.min(inner_hi) } else { hi },
-            )
-        })
-        .collect();
-    Some(bounds)
-}
-
-/// The width of the discomfort term's limit bands, a fraction of the joint's range.
-pub const COMFORT_BAND: f64 = 0.1;
-
-/// The start postures of the IK within `bounds`: q0, q0 moved by 5 % of each joint's
-/// range (1 rad or 1 m when unbounded) with alternating signs, the opposite move, and
-/// the middle of the ranges (q0 where unbounded); all within the bounds.
-fn ik_starts(p: &Problem, bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
+/// The start postures of the IK: q0, q0 moved by 5 % of each joint's range (1 rad or
+/// 1 m when unbounded) with alternating signs, the opposite move, and the middle of the
+/// ranges (q0 where unbounded); all within the bounds.
+fn ik_starts(p: &Problem) -> Vec<Vec<f64>> {
     let clamp = |q: Vec<f64>| -> Vec<f64> {
         q.iter()
-            .zip(bounds)
+            .zip(&p.q_bounds)
             .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
             .collect()
     };
@@ -218,7 +189,7 @@ fn ik_starts(p: &Problem, bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
     let moved = |sign: f64| {
         clamp(
             p.q0.iter()
-                .zip(bounds)
+                .zip(&p.q_bounds)
                 .enumerate()
                 .map(|(j, (v, b))| {
                     let s = if j % 2 == 0 { sign } else { -sign };
@@ -229,7 +200,7 @@ fn ik_starts(p: &Problem, bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
     };
     let middle =
         p.q0.iter()
-            .zip(bounds)
+            .zip(&p.q_bounds)
             .map(|(v, (lo, hi))| {
                 if lo.is_finite() && hi.is_finite() {
                     0.5 * (lo + hi)
@@ -483,7 +454,8 @@ impl LocalFunction for IkRows {
 }
 
 impl IkNlp {
-    fn new(p: &Problem, bounds: &[(f64, f64)]) -> Self {
+    /// The IK within the joint bounds moved inwards by `margin` of each finite range.
+    fn new(p: &Problem, margin: f64) -> Self {
         let n = p.model.dof();
         let mut points = Vec::new();
         let (mut g_lower, mut g_upper) = (Vec::new(), Vec::new());
@@ -526,7 +498,18 @@ impl IkNlp {
         let m = rows.outputs();
         let jac_structure = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
         let hess_structure = (0..n).flat_map(|i| (0..=i).map(move |j| (i, j))).collect();
-        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = bounds.iter().copied().unzip();
+        let (x_lower, x_upper): (Vec<f64>, Vec<f64>) = p
+            .q_bounds
+            .iter()
+            .map(|&(lo, hi)| {
+                let inset = margin * (hi - lo);
+                if inset.is_finite() {
+                    (lo + inset, hi - inset)
+                } else {
+                    (lo, hi)
+                }
+            })
+            .unzip();
         let weights = p
             .q_bounds
             .iter()
@@ -541,7 +524,7 @@ impl IkNlp {
             .collect();
         let start =
             p.q0.iter()
-                .zip(bounds)
+                .zip(&p.q_bounds)
                 .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
                 .collect();
         let np = rows.points.len();
@@ -693,7 +676,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../examples/upper-body/reach-around-obstacle.toml");
         let task = load_task(&path, &Default::default()).expect("example task");
-        let mut nlp = IkNlp::new(&task.problem, &task.problem.q_bounds);
+        let mut nlp = IkNlp::new(&task.problem, 0.0);
         assert!(!nlp.rows.collisions.checks.is_empty() && !nlp.rows.points.is_empty());
         let n = nlp.n();
         let x: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 1.7).sin()).collect();
