@@ -170,11 +170,6 @@ fn map_status(status: ApplicationReturnStatus, had_eval_errors: bool) -> SolveSt
     }
 }
 
-/// IPOPT's warm-start pushes of the primal point, slacks and bound multipliers (its
-/// default, 1e-3, moves every active bound of a solution 1e-3 away); the same as the
-/// compact method's `WARM_BOUND_PUSH`.
-const WARM_START_PUSH: f64 = 1e-6;
-
 /// Orders of magnitude a line-search trial may raise the barrier objective by.
 const OBJ_MAX_INC: f64 = 2.0;
 
@@ -238,17 +233,6 @@ fn configure(
             .acceptable_tolerance
             .max(options.constraint_tolerance),
     )?;
-    if problem.warm_start.is_some() {
-        for k in [
-            "warm_start_bound_push",
-            "warm_start_bound_frac",
-            "warm_start_slack_bound_push",
-            "warm_start_slack_bound_frac",
-            "warm_start_mult_bound_push",
-        ] {
-            n(k, WARM_START_PUSH)?;
-        }
-    }
     if let Some(seconds) = options.max_seconds {
         // pounce requires a positive limit; a non-positive (or NaN) budget
         // means "no time at all", so it stops at the first check.
