@@ -26,6 +26,20 @@ fn ok(o: &Output) {
     );
 }
 
+/// `motus batch SWEEP -o OUT --quiet` with `extra` arguments.
+fn batch(sweep: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = motus();
+    c.args([
+        "batch",
+        sweep.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    c.args(extra);
+    c
+}
+
 /// 2 subjects x a 3-point line of targets (the last out of reach) in 2-point blocks:
 /// 4 warm-start clusters, 6 cases.
 fn sweep(dir: &Path) -> PathBuf {
@@ -67,19 +81,8 @@ fn one_process_and_three_merged_shards_give_the_same_table() {
     let tmp = tempfile::tempdir().unwrap();
     let sw = sweep(tmp.path());
     let single = tmp.path().join("single");
-    ok(&motus()
-        .args([
-            "batch",
-            sw.to_str().unwrap(),
-            "-o",
-            single.to_str().unwrap(),
-            "--quiet",
-            // Two cases at once, against shards of one thread each below.
-            "--threads",
-            "2",
-        ])
-        .output()
-        .unwrap());
+    // Two cases at once, against shards of one thread each below.
+    ok(&batch(&sw, &single, &["--threads", "2"]).output().unwrap());
     let t1 = table(&single);
     assert_eq!(t1.len(), 1 + 6);
     let status = t1[0].iter().position(|h| h == "status").unwrap();
@@ -113,16 +116,7 @@ fn one_process_and_three_merged_shards_give_the_same_table() {
     // once it has finished a case, then run again.
     let shard_dir = |i: usize| tmp.path().join(format!("shard{i}"));
     let shard_cmd = |i: usize| {
-        let mut c = motus();
-        c.args([
-            "batch",
-            sw.to_str().unwrap(),
-            "-o",
-            shard_dir(i).to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-        ]);
+        let mut c = batch(&sw, &shard_dir(i), &["--threads", "1"]);
         c.env("SLURM_ARRAY_TASK_ID", i.to_string())
             .env("SLURM_ARRAY_TASK_COUNT", "3");
         c
@@ -179,16 +173,7 @@ fn one_process_and_three_merged_shards_give_the_same_table() {
     assert_eq!(table(&merged), t1);
 
     // Resuming a finished run solves nothing and changes nothing.
-    let o = motus()
-        .args([
-            "batch",
-            sw.to_str().unwrap(),
-            "-o",
-            single.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let o = batch(&sw, &single, &[]).output().unwrap();
     ok(&o);
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("6 of 6 cases done (6 from an earlier run)")

@@ -19,7 +19,9 @@ use motus_model::{Data, ExternalForce, Model};
 use proptest::prelude::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use trees::{any_tree, fixed_models, max_abs, random_forces, random_state, Rng};
+use trees::{
+    any_tree, fixed_models, max_abs, random_forces, random_state, random_state_and_forces, Rng,
+};
 
 /// Counts heap allocations per thread, to check that the derivative functions do not
 /// allocate once their workspace exists.
@@ -107,12 +109,7 @@ fn scale_of(d: &InverseDynamicsDerivatives) -> f64 {
 /// All first-derivative checks at one state of one model.
 fn check_first_derivatives(model: &Model, rng: &mut Rng, with_forces: bool) {
     let n = model.dof();
-    let (q, qd, qdd) = random_state(model, rng);
-    let ext = if with_forces {
-        random_forces(model, rng)
-    } else {
-        vec![]
-    };
+    let (q, qd, qdd, ext) = random_state_and_forces(model, rng, with_forces);
     let mut ws = DerivativeWorkspace::new(model);
     let analytic = inverse_dynamics_derivatives(model, &mut ws, &q, &qd, &qdd, &ext).clone();
     let ad = inverse_dynamics_derivatives_ad(model, &mut ws, &q, &qd, &qdd, &ext).clone();
@@ -415,12 +412,7 @@ fn weighted_gradient(
 fn check_second_derivatives(model: &Model, rng: &mut Rng, with_forces: bool, hyperdual: bool) {
     let n = model.dof();
     let nv = 3 * n;
-    let (q, qd, qdd) = random_state(model, rng);
-    let ext = if with_forces {
-        random_forces(model, rng)
-    } else {
-        vec![]
-    };
+    let (q, qd, qdd, ext) = random_state_and_forces(model, rng, with_forces);
     let lambda = rng.vec(n, -1.0, 1.0);
     let mut ws = DerivativeWorkspace::new(model);
     let x: Vec<f64> = q.iter().chain(&qd).chain(&qdd).copied().collect();
@@ -502,12 +494,7 @@ fn weighted_hessian_matches_finite_differences_and_hyper_duals_on_fixed_models()
 fn check_gradient_hessian(model: &Model, rng: &mut Rng, with_forces: bool) {
     let n = model.dof();
     let nv = 3 * n;
-    let (q, qd, qdd) = random_state(model, rng);
-    let ext = if with_forces {
-        random_forces(model, rng)
-    } else {
-        vec![]
-    };
+    let (q, qd, qdd, ext) = random_state_and_forces(model, rng, with_forces);
     let lambda = rng.vec(n, -1.0, 1.0);
     let mut ws = DerivativeWorkspace::new(model);
     let (mut g, mut h) = (vec![0.0; nv], vec![0.0; nv * nv]);

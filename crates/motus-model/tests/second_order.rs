@@ -16,7 +16,7 @@ use motus_model::derivatives::{
 use motus_model::dynamics::inverse_dynamics;
 use motus_model::{builtin_names, resolve_model, Data, ExternalForce, Model};
 use proptest::prelude::*;
-use trees::{any_tree, fixed_models, max_abs, random_forces, random_state, Rng};
+use trees::{any_tree, fixed_models, max_abs, random_state_and_forces, Rng};
 
 /// Largest entry of `got - want` relative to the largest entry of `want` (1 if smaller).
 fn relative_error(got: &[f64], want: &[f64]) -> (f64, usize) {
@@ -46,12 +46,7 @@ fn lambda_tau(
 fn check(model: &Model, rng: &mut Rng, with_forces: bool, hyperdual: bool) {
     let n = model.dof();
     let nv = 3 * n;
-    let (q, qd, qdd) = random_state(model, rng);
-    let ext = if with_forces {
-        random_forces(model, rng)
-    } else {
-        vec![]
-    };
+    let (q, qd, qdd, ext) = random_state_and_forces(model, rng, with_forces);
     let lambda = rng.vec(n, -1.0, 1.0);
     let mut ws = DerivativeWorkspace::new(model);
     let (mut g, mut h) = (vec![0.0; nv], vec![0.0; nv * nv]);

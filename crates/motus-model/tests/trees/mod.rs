@@ -296,6 +296,21 @@ pub fn random_state(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>, Vec<f6
     (q, rng.vec(n, -2.0, 2.0), rng.vec(n, -3.0, 3.0))
 }
 
+/// A random state and, `with_forces`, two random external forces (else none).
+pub fn random_state_and_forces(
+    model: &Model,
+    rng: &mut Rng,
+    with_forces: bool,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<ExternalForce>) {
+    let (q, qd, qdd) = random_state(model, rng);
+    let ext = if with_forces {
+        random_forces(model, rng)
+    } else {
+        vec![]
+    };
+    (q, qd, qdd, ext)
+}
+
 /// Two random external point forces on random links.
 pub fn random_forces(model: &Model, rng: &mut Rng) -> Vec<ExternalForce> {
     (0..2)
